@@ -13,6 +13,7 @@ data flow, then one simulator step. Everything it computes lands in one telemetr
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -99,8 +100,18 @@ class LaneBuffersType(types.StructRef):
 class LaneBuffers(structref.StructRefProxy):
     """Python handle on a lane's arrays; the arrays are shared, not copied."""
 
+    def __new__(cls, *arrays: np.ndarray) -> LaneBuffers:
+        # numba's default constructor is compiled afresh in every process (~1.9 s at
+        # each start of the demo's physics process); this one is cached on disk.
+        return _new_lane_buffers(*arrays)
+
 
 structref.define_proxy(LaneBuffers, LaneBuffersType, list(LANE_FIELDS))
+
+
+@kernel
+def _new_lane_buffers(*arrays: np.ndarray) -> LaneBuffers:
+    return LaneBuffers(*arrays)
 
 
 @dataclass(frozen=True)
@@ -401,6 +412,7 @@ class Lane:
         plant: Plant,
         rows: np.ndarray | None = None,
         capacity: int = 1,
+        alloc: Callable[[str, tuple[int, ...]], np.ndarray] | None = None,
     ) -> None:
         info = plant.info
         if config.limb.n != info.n_human:
@@ -412,12 +424,21 @@ class Lane:
         self.config = config
         self.plant = plant
         self.layout = Layout(info.n_human, info.n_task, info.nq)
-        self.rows = rows if rows is not None else np.full((capacity, self.layout.width), np.nan)
+        # ``alloc(what, shape)`` may place the telemetry rows and the impedance gains,
+        # the two buffers other processes read, in shared memory (app.session_process);
+        # it must return a C-contiguous float64 ndarray of that shape.
+        new = alloc or (lambda _what, shape: np.empty(shape))
+        if rows is None:
+            rows = new("rows", (capacity, self.layout.width))
+            rows[:] = np.nan
+        self.rows = rows
         nh, nt, nq = info.n_human, info.n_task, info.nq
         self.dt = info.dt
         hold = config.hold.impedance(nt - nh) if nt > nh else None
         full = ImpedanceParams.concat(config.impedance, hold) if hold else config.impedance
-        self.imp = full.gains()
+        gains = full.gains()
+        self.imp = new("imp", gains.shape)
+        self.imp[:] = gains
         ctrl = config.controller
         if isinstance(ctrl, AdaptiveParams):
             if len(ctrl.K) not in (1, nt):
