@@ -611,7 +611,7 @@ def create_api(
                 raise HTTPException(
                     409, "no recording is running; POST /api/record/start first"
                 ) from None
-        return RecordStopOut(id=rec.id, url=f"/api/recordings/{rec.id}.csv", rows=len(rec.rows))
+        return RecordStopOut(id=rec.id, url=f"/api/recordings/{rec.id}.csv", rows=rec.samples)
 
     @app.get("/api/recordings", tags=["recordings"], response_model=list[RecordingOut])
     def recordings() -> list[RecordingOut]:

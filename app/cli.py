@@ -82,7 +82,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
 def cmd_serve(args: argparse.Namespace) -> int:
     from .server import serve
 
-    return serve(args.host, args.port, args.api_port, args.robot, args.token)
+    return serve(args.host, args.port, args.api_port, args.robot, args.token, args.physics)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -101,6 +101,12 @@ def build_parser() -> argparse.ArgumentParser:
     sv.add_argument("--api-port", type=int, default=8000, help="landing page + REST API port")
     sv.add_argument("--robot", choices=("panda", "wrist"), default="panda")
     sv.add_argument("--token", help="require this token on control endpoints")
+    sv.add_argument(
+        "--physics",
+        choices=("process", "thread"),
+        default="process",
+        help="run the 1 kHz physics in its own process (default) or in a thread of this one",
+    )
     sv.set_defaults(fn=cmd_serve)
     r = sub.add_parser("run", help="run a scenario headless: both lanes, metrics, figures")
     r.add_argument("scenario", nargs="?", help="scenario TOML file")

@@ -543,7 +543,7 @@ class ControlPanel:
         self.btn_dl.disabled = False
         self._download(client)
         self.info(
-            f"saved {rec.path} ({len(rec.rows)} samples); replay with `hri run --replay {rec.path}`"
+            f"saved {rec.path} ({rec.samples} samples); replay with `hri run --replay {rec.path}`"
         )
 
     def _download(self, client: Any) -> None:
@@ -582,7 +582,7 @@ class ControlPanel:
         """GUI values ← session.target_params; without ``force`` only for inputs the user
         has not edited since the last sync."""
         p = self.session.target_params
-        if not force and p is self._params_ref:
+        if not force and p == self._params_ref:
             return
         self._params_ref = p
         for key in NUMERIC:

@@ -14,6 +14,7 @@ import sys
 import threading
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from .session import LiveSession
@@ -47,11 +48,15 @@ class RealtimeStats:
 
 
 class PhysicsThread(threading.Thread):
-    """Calls ``session.tick()`` every ``session.dt`` seconds of wall time."""
+    """Calls ``session.tick()`` every ``session.dt`` seconds of wall time, then
+    ``after_tick(stats)`` if given (the physics process publishes its state there)."""
 
-    def __init__(self, session: LiveSession) -> None:
+    def __init__(
+        self, session: LiveSession, after_tick: Callable[[RealtimeStats], None] | None = None
+    ) -> None:
         super().__init__(name="physics-1kHz", daemon=True)
         self.session = session
+        self.after_tick = after_tick
         self.stats = RealtimeStats()
         self._stop_event = threading.Event()
         self.priority = "not started"
@@ -124,3 +129,5 @@ class PhysicsThread(threading.Thread):
                 st.real_time_factor = (stepped * dt / span) if span > 0 else 0.0
                 us = sorted(st._tick_us)
                 st.tick_time_us_median = us[len(us) // 2] if us else 0.0
+            if self.after_tick is not None:
+                self.after_tick(st)

@@ -145,8 +145,8 @@ class _Arms:
         self.links: list[tuple[int, Any]] = []
         self.posers: list[va.PandaPoser] = []
         if robot == "panda":
-            lanes = view.session.lanes
-            self.posers = [va.PandaPoser(lanes[lane].plant.model) for lane in self.LANES]
+            model = view.session.viz_model()
+            self.posers = [va.PandaPoser(model) for _ in self.LANES]
             for i, bm in enumerate(view.panda_meshes):
                 h = sc.add_batched_meshes_simple(
                     f"/demo/link{bm.body_id}",
@@ -428,7 +428,7 @@ class DemoView:
             s = self.session
             robot = s.robot
             if robot == "panda" and not self.panda_meshes:
-                self.panda_meshes = va.body_meshes(s.lanes["fixed"].plant.model)
+                self.panda_meshes = va.body_meshes(s.viz_model())
             sc = self.server.scene
             if self._root is not None:
                 self._root.remove()  # and every child: arms, overlays, handle

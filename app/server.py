@@ -1,12 +1,17 @@
-"""``hri serve``: the browser demo in one process.
+"""``hri serve``: the browser demo.
 
-Threads: physics (1 kHz, :mod:`app.realtime`), the scene/plot updater (60 Hz scene,
-20 Hz plots), viser's own server, and uvicorn serving the FastAPI app (landing page, REST
-API, WebSocket). Binds 127.0.0.1 unless told otherwise.
+Two processes by default (``physics="process"``): a child runs the live session and its
+1 kHz physics thread (:mod:`app.session_process`), so no Python thread of the GUI can
+hold it up; this process runs the scene/plot updater (60 Hz scene, 20 Hz plots), viser's
+own server, and uvicorn serving the FastAPI app (landing page, REST API, WebSocket).
+``physics="thread"`` keeps everything in one process (for debugging; physics then shares
+the GIL with the GUI). Binds 127.0.0.1 unless told otherwise.
 """
 
 from __future__ import annotations
 
+import contextlib
+import io
 import ipaddress
 import os
 import secrets
@@ -47,6 +52,13 @@ def check_port_free(host: str, port: int, what: str) -> None:
                 f"pass another one, e.g. --{'port' if what == '3D view' else 'api-port'} "
                 f"{port + 10}"
             ) from None
+
+
+def _free_port() -> int:
+    """A free TCP port on 127.0.0.1 (for viser behind the token gate)."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
 
 
 def _prefer_this_process() -> str:
@@ -103,8 +115,12 @@ class Demo:
     api_thread: threading.Thread
     urls: dict[str, str]
     token: str | None
+    stats: Any  # () -> dict: the physics pacing statistics
+    gate: Any = None  # the 3D view's token gate (app.view_gate.ViewGate), with a token
 
     def stop(self) -> None:
+        if self.gate is not None:
+            self.gate.stop()
         self.updater.stop()
         self.uvicorn_server.should_exit = True
         self.api_thread.join(5.0)
@@ -118,33 +134,47 @@ def start_demo(
     api_port: int = 8000,
     robot: str = "panda",
     token: str | None = None,
+    physics_mode: str = "process",
 ) -> Demo:
     """Start everything and return once both servers answer."""
+    if physics_mode not in ("process", "thread"):
+        raise HriError(f"physics_mode: 'process' or 'thread', got {physics_mode!r}")
+    if not _is_loopback(host) and token is None:
+        token = secrets.token_urlsafe(18)
+    _prefer_this_process()  # before the child starts: it inherits the priority
+    check_port_free(host, port, "3D view")
+    check_port_free(host, api_port, "API")
+    physics, stats = _start_physics(robot, physics_mode)  # the child loads meanwhile
+
     import uvicorn
     import viser
 
     from .api import create_api
-    from .realtime import PhysicsThread
     from .scene import DemoView
-    from .session import LiveSession
 
-    if not _is_loopback(host) and token is None:
-        token = secrets.token_urlsafe(18)
-    _prefer_this_process()
-    check_port_free(host, port, "3D view")
-    check_port_free(host, api_port, "API")
-    session = LiveSession(robot)
-    session.tick()  # loads (first install: compiles) the 1 kHz kernels before any thread runs
-    session.reset()
-    physics = PhysicsThread(session)
-    physics.start()
-    vs = viser.ViserServer(host=host, port=port, label="hri-intent", verbose=False)
-    if vs.get_port() != port:  # viser moves to the next free port silently
+    # with a token, viser listens on loopback only, behind the token gate (app.view_gate)
+    view_host, view_port = (host, port) if token is None else ("127.0.0.1", _free_port())
+    with contextlib.redirect_stdout(io.StringIO()):  # viser's banner: we print our URLs
+        vs = viser.ViserServer(host=view_host, port=view_port, label="hri-intent", verbose=False)
+    if vs.get_port() != view_port:  # viser moves to the next free port silently
         got = vs.get_port()
         vs.stop()
         physics.stop()
-        raise HriError(f"3D view port {port} was taken (viser chose {got}); pass --port")
-    view = DemoView(vs, session, lambda: physics.stats.as_dict())
+        raise HriError(f"3D view port {view_port} was taken (viser chose {got}); pass --port")
+    gate = None
+    session = physics.session
+    try:
+        if token is not None:
+            from .view_gate import ViewGate
+
+            gate = ViewGate(host, port, view_port, token)
+            gate.start()
+        session.wait_ready()
+    except (HriError, OSError) as exc:
+        vs.stop()
+        physics.stop()
+        raise HriError(str(exc)) from None
+    view = DemoView(vs, session, stats)
     updater = _Updater(view)
     updater.start()
     shown_host = "127.0.0.1" if host in ("0.0.0.0", "::") else host
@@ -153,9 +183,7 @@ def start_demo(
         "home": f"http://{shown_host}:{api_port}/",
         "docs": f"http://{shown_host}:{api_port}/docs",
     }
-    app = create_api(
-        session, stats=lambda: physics.stats.as_dict(), viser_url=urls["3d"], token=token
-    )
+    app = create_api(session, stats=stats, viser_url=urls["3d"], token=token)
     config = uvicorn.Config(
         app, host=host, port=api_port, log_level="warning", access_log=False, lifespan="off"
     )
@@ -169,21 +197,79 @@ def start_demo(
             physics.stop()
             raise HriError(f"the API server did not start on {host}:{api_port}")
         time.sleep(0.01)
-    return Demo(session, physics, vs, view, updater, userver, api_thread, urls, token)
+    return Demo(session, physics, vs, view, updater, userver, api_thread, urls, token, stats, gate)
 
 
-def serve(host: str, port: int, api_port: int, robot: str, token: str | None) -> int:
+class _InProcess:
+    """``physics_mode="thread"``: the session and its physics thread in this process,
+    behind the same ``session``/``stop()`` interface as the child process."""
+
+    def __init__(self, robot: str) -> None:
+        from .realtime import PhysicsThread
+        from .session import LiveSession
+
+        self.session = LiveSession(robot)
+        self.session.tick()  # loads (first install: compiles) the kernels
+        self.session.reset()
+        self.thread = PhysicsThread(self.session)
+        self.thread.start()
+
+    def stop(self) -> None:
+        self.thread.stop()
+
+    def reset_stats(self) -> None:
+        self.thread.reset_stats()
+
+    def pids(self) -> list[int]:
+        return [os.getpid()]
+
+
+class _ChildProcess:
+    def __init__(self, robot: str) -> None:
+        from .session_process import SessionProcess
+
+        self.session = SessionProcess(robot)
+
+    def stop(self) -> None:
+        self.session.stop()
+
+    def reset_stats(self) -> None:
+        self.session.reset_stats()
+
+    def pids(self) -> list[int]:
+        return [os.getpid(), *([self.session.pid] if self.session.pid else [])]
+
+
+def _start_physics(robot: str, mode: str) -> tuple[Any, Any]:
+    """The running session and a ``stats()`` callable for the GUI and the API."""
+    if mode == "thread":
+        p: Any = _InProcess(robot)
+        return p, lambda: p.thread.stats.as_dict() | {"process": "same"}
+    c = _ChildProcess(robot)
+    return c, c.session.stats
+
+
+def serve(
+    host: str,
+    port: int,
+    api_port: int,
+    robot: str,
+    token: str | None,
+    physics_mode: str = "process",
+) -> int:
     t0 = time.perf_counter()
-    demo = start_demo(host, port, api_port, robot, token)
+    demo = start_demo(host, port, api_port, robot, token, physics_mode)
     ready = time.perf_counter() - t0
     print(f"hri-intent demo ready in {ready:.1f} s")
-    print(f"  3D view (drag the handle): {demo.urls['3d']}")
+    view = demo.urls["3d"] + (f"?token={demo.token}" if demo.token else "")
+    print(f"  3D view (drag the handle): {view}")
     print(f"  landing page, labs:        {demo.urls['home']}")
     print(f"  REST API docs:             {demo.urls['docs']}")
     if demo.token is not None:
         print(
-            "  control endpoints need a token: header 'Authorization: Bearer <token>' or "
-            "'?token=<token>'; this run's token was printed once here:"
+            "  the 3D view and the control endpoints need this run's token (printed only "
+            "here): open the 3D view link above; for the API send the header "
+            "'Authorization: Bearer <token>' or add '?token=<token>'."
         )
         print(f"  token: {demo.token}")
     print("Ctrl-C stops.")

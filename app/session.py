@@ -16,7 +16,7 @@ import math
 import threading
 import time
 import uuid
-from dataclasses import dataclass, field
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -24,17 +24,15 @@ import numpy as np
 
 from hri_core.errors import ConfigError
 from hri_core.lane import Lane
-from hri_core.metrics import lane_metrics
 from hri_core.plants.base import PlantInfo
 from hri_core.run import axis_names
 from hri_core.safety import FLAG_STALE_INPUT, flag_names
 from hri_core.scenario import SCENARIO_DIR, Scenario, load_scenario, load_scenario_data
-from hri_core.telemetry import LaneTelemetry
 
 from .live_params import CONTINUOUS, STRUCTURAL, TEACHING_SPEED, LiveParams, ParamsUpdate
+from .live_reader import WINDOW_S, HandleBusy, Recording, TelemetryReader
 
 BASE_SCENARIO = {"panda": "panda_reach.toml", "wrist": "paper_time_varying.toml"}
-WINDOW_S = 20.0  # [s] telemetry kept per lane (ring buffer)
 # The handle is where the person wants the hand to go; the intention x_Hd that drives the
 # limb model follows it as a critically damped 2nd-order response, a stand-in for the
 # smooth trajectory the CNS plans toward a goal (Flash & Hogan 1985): a mouse jump or a
@@ -67,28 +65,23 @@ def params_from_scenario(robot: str, sc: Scenario) -> LiveParams:
     )
 
 
-class HandleBusy(ConfigError):
-    """Another client holds the handle."""
+class LiveSession(TelemetryReader):
+    """See module docstring. Units SI; positions of the human axes in the plant's frame.
 
-
-@dataclass
-class Recording:
-    id: str
-    path: Path
-    started_wall: float
-    rows: list[tuple[float, ...]] = field(default_factory=list)
-
-
-class LiveSession:
-    """See module docstring. Units SI; positions of the human axes in the plant's frame."""
+    ``alloc(name, shape)`` places the lanes' telemetry rows and impedance gains (see
+    :class:`hri_core.lane.Lane`); ``name`` is ``"g<generation>-<lane>-<what>"``, and
+    ``generation`` counts the (re)builds of the lanes."""
 
     def __init__(
         self,
         robot: str = "panda",
         recordings_dir: Path | None = None,
         scenario_dir: Path = SCENARIO_DIR,
+        alloc: Callable[[str, tuple[int, ...]], np.ndarray] | None = None,
     ) -> None:
         self.lock = threading.RLock()
+        self._alloc = alloc
+        self.generation = 0
         self.scenario_dir = scenario_dir
         self.recordings_dir = recordings_dir or Path("runs") / "recordings"
         self.paused = False
@@ -123,11 +116,14 @@ class LiveSession:
         self.capacity = round(WINDOW_S / sc.dt)
         lanes: dict[str, Lane] = {}
         q0 = np.asarray(sc.spec.plant.q0, float) if sc.spec.plant.q0 is not None else None
+        gen = self.generation + 1
         for rest, cfg in sc.build_lane_configs().items():
-            lane = Lane(rest, cfg, sc.make_plant(), capacity=self.capacity)
+            alloc = self._lane_alloc(f"g{gen}-{rest}")
+            lane = Lane(rest, cfg, sc.make_plant(), capacity=self.capacity, alloc=alloc)
             lane.reset(q0)
             lanes[rest] = lane
         self.lanes = lanes
+        self.generation = gen
         first = lanes["fixed"]
         self.info: PlantInfo = first.plant.info
         self.home = np.array(first.x0)
@@ -138,6 +134,16 @@ class LiveSession:
         self.tick_count = 0
         self._ramp: dict[str, tuple[float, float, float]] = {}  # name: (from, to, rate/s)
         self.autoplay = None
+
+    def wait_ready(self) -> None:
+        """Ready once constructed (a :class:`app.session_process.SessionProcess` waits
+        for its child here)."""
+
+    def _lane_alloc(self, prefix: str) -> Callable[[str, tuple[int, ...]], np.ndarray] | None:
+        outer = self._alloc
+        if outer is None:
+            return None
+        return lambda what, shape: outer(f"{prefix}-{what}", shape)
 
     # ------------------------------------------------------------------------ commands
     def set_handle(
@@ -318,6 +324,7 @@ class LiveSession:
             t0 = rec.rows[0][0] if rec.rows else 0.0
             for row in rec.rows:
                 w.writerow([f"{row[0] - t0:.6f}", *(f"{v:.9g}" for v in row[1:])])
+        rec.samples = len(rec.rows)
         self.recordings[rec.id] = rec.path
         return rec
 
@@ -388,31 +395,6 @@ class LiveSession:
             lane.cfg[6] = p.dead_zone  # C_DEAD
 
     # ------------------------------------------------------------------------ readers
-    def _window_index(self, seconds: float) -> np.ndarray:
-        """Ring-buffer rows of the last ``seconds``, oldest first."""
-        n = min(self.tick_count, self.capacity, round(seconds / self.dt))
-        end = self.tick_count % self.capacity
-        return np.arange(end - n, end) % self.capacity if n > 0 else np.zeros(0, int)
-
-    def _rows_in_order(self, lane: Lane, seconds: float) -> np.ndarray:
-        return lane.rows[self._window_index(seconds)]
-
-    def telemetry(self, seconds: float = WINDOW_S) -> dict[str, LaneTelemetry]:
-        """The last ``seconds`` of both lanes, oldest first (copies)."""
-        with self.lock:
-            return {
-                name: LaneTelemetry(
-                    name=name,
-                    layout=lane.layout,
-                    rows=self._rows_in_order(lane, seconds).copy(),
-                    dt=self.dt,
-                    imp=lane.imp.copy(),
-                    info=self.info,
-                    axis_names=axis_names(self.info.n_human),
-                )
-                for name, lane in self.lanes.items()
-            }
-
     def latest(self) -> dict[str, Any]:
         """The newest telemetry record of each lane, as plain JSON-able data."""
         with self.lock:
@@ -453,61 +435,9 @@ class LiveSession:
         with self.lock:
             return sorted(self._ramp)
 
-    def running_metrics(self, seconds: float = WINDOW_S) -> dict[str, dict[str, Any]]:
-        """Peak/RMS force, human work and RMSEs over the last ``seconds``. Copies only
-        the columns it needs while holding the lock."""
-        need = (
-            "t",
-            "x_Hd",
-            "x",
-            "xd",
-            "xdd",
-            "x_hat",
-            "x_d",
-            "xd_d",
-            "xdd_d",
-            "f",
-            "tau",
-            "q",
-            "qd",
-            "theta",
-            "flags",
-            "sim_warnings",
-        )
-        with self.lock:
-            tel = {}
-            idx = self._window_index(seconds)
-            for name, lane in self.lanes.items():
-                sl = lane.layout.slices()
-                cols = np.concatenate([np.arange(sl[f].start, sl[f].stop) for f in need])
-                sub = np.full((idx.size, lane.rows.shape[1]), np.nan)
-                sub[:, cols] = lane.rows[np.ix_(idx, cols)]
-                tel[name] = LaneTelemetry(
-                    name=name,
-                    layout=lane.layout,
-                    rows=sub,
-                    dt=self.dt,
-                    imp=lane.imp.copy(),
-                    info=self.info,
-                    axis_names=axis_names(self.info.n_human),
-                )
-        out = {}
-        for name, t in tel.items():
-            if t.rows.shape[0] < 2:
-                out[name] = {}
-                continue
-            m = lane_metrics(t, [], 0.01)
-            out[name] = {
-                k: m[k]
-                for k in (
-                    "peak_abs_force",
-                    "rms_force",
-                    "human_work",
-                    "estimation_rmse",
-                    "tracking_rmse",
-                )
-            }
-        return out
+    def viz_model(self) -> Any:
+        """The MuJoCo model the 3D view draws the Panda from (read-only use)."""
+        return self.lanes["fixed"].plant.model
 
 
 def _apply_params(data: dict[str, Any], p: LiveParams) -> dict[str, Any]:

@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import subprocess
 import sys
 import time
@@ -23,6 +22,12 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 from tests.browser.chromium import CHROMIUM, CHROMIUM_ARGS, free_port  # noqa: E402
+
+
+def cpu_seconds(pid: int) -> float:
+    """User + system CPU time [s] of process ``pid`` so far (Linux /proc)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def time_to_ready(timeout: float = 60.0) -> float:
@@ -51,13 +56,16 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=300.0)
     ap.add_argument("--no-browser", action="store_true")
+    ap.add_argument(
+        "--physics", choices=("process", "thread"), default="process", help="hri serve --physics"
+    )
     args = ap.parse_args()
     sys.path.insert(0, str(REPO))
     from app.server import start_demo
 
     ready_cold = time_to_ready()
     ready_warm = time_to_ready()
-    demo = start_demo("127.0.0.1", free_port(), free_port(), "panda")
+    demo = start_demo("127.0.0.1", free_port(), free_port(), "panda", physics_mode=args.physics)
     browser = None
     pw = None
     try:
@@ -71,17 +79,18 @@ def main() -> None:
         time.sleep(10.0)  # let the client connect and load the scene
         demo.session.play_scenario("panda_figure8")  # sustained motion for the measurement
         demo.physics.reset_stats()
-        ru0 = resource.getrusage(resource.RUSAGE_SELF)
+        pids = demo.physics.pids()
+        cpu0 = [cpu_seconds(p) for p in pids]
         w0 = time.perf_counter()
         end = w0 + args.seconds
         while time.perf_counter() < end:
-            if demo.session.autoplay is None:
+            if demo.session.latest()["autoplay"] is None:
                 demo.session.play_scenario("panda_figure8")
             time.sleep(0.5)
         wall = time.perf_counter() - w0
-        ru1 = resource.getrusage(resource.RUSAGE_SELF)
-        cpu = (ru1.ru_utime - ru0.ru_utime) + (ru1.ru_stime - ru0.ru_stime)
-        st = demo.physics.stats.as_dict()
+        cpu_each = [cpu_seconds(p) - c for p, c in zip(pids, cpu0, strict=True)]
+        cpu = sum(cpu_each)
+        st = demo.stats()
     finally:
         if browser is not None:
             browser.close()
@@ -97,6 +106,8 @@ def main() -> None:
         "max_lateness_ms": st["max_lateness_ms"],
         "tick_time_us_median": st["tick_time_us_median"],
         "cpu_fraction_of_one_core": cpu / wall,
+        "cpu_fraction_per_process": [c / wall for c in cpu_each],
+        "physics": args.physics,
         "time_to_ready_s_first": ready_cold,
         "time_to_ready_s_second": ready_warm,
         "cpus": os.cpu_count(),
@@ -107,9 +118,10 @@ def main() -> None:
         f"{st['max_lateness_ms']:.1f} ms, {st['resyncs']} resyncs; tick median "
         f"{st['tick_time_us_median']:.0f} µs"
     )
+    each = " + ".join(f"{100 * c / wall:.1f}" for c in cpu_each)
     print(
-        f"process CPU: {100 * cpu / wall:.1f} % of one core (browser connected: "
-        f"{not args.no_browser})"
+        f"CPU of the demo's processes (GUI/API + physics): {each} = {100 * cpu / wall:.1f} % "
+        f"of one core (browser connected: {not args.no_browser}; the browser not counted)"
     )
     print(f"command to URL-ready: {ready_cold:.2f} s (then {ready_warm:.2f} s)")
     print(json.dumps(res))

@@ -1,0 +1,123 @@
+"""The light half of the live session: what a reader in another process needs.
+
+:class:`TelemetryReader` (windows of the lanes' ring buffers), :class:`Recording` and
+:class:`HandleBusy`. Imports nothing heavy at module level, so that ``hri serve`` can
+start its physics process before it loads numba and MuJoCo itself.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hri_core.errors import ConfigError
+
+WINDOW_S = 20.0  # [s] telemetry kept per lane (ring buffer)
+
+
+class HandleBusy(ConfigError):
+    """Another client holds the handle."""
+
+
+@dataclass
+class Recording:
+    id: str
+    path: Path
+    started_wall: float  # [s] wall clock (time.time) at the start
+    rows: list[tuple[float, ...]] = field(default_factory=list)
+    samples: int = 0  # rows written to ``path`` (set when the recording stops)
+
+
+class TelemetryReader:
+    """The read side of a live session: windows of the lanes' ring buffers.
+
+    Shared by :class:`LiveSession` (same process, under its lock) and
+    :class:`app.session_process.SessionProcess` (ring buffers in shared memory, written
+    by another process). A reader stops at ``tick_count`` and leaves ``read_margin``
+    of the oldest rows alone: those are the ones a writer in another process may be
+    overwriting while we copy."""
+
+    lock: Any
+    lanes: dict[str, Any]  # each with .layout, .rows (capacity, width), .imp
+    capacity: int
+    dt: float  # [s]
+    info: Any  # hri_core.plants.base.PlantInfo
+    read_margin: int = 0
+
+    tick_count: int  # ticks since the last reset (rows written: the newest is tick_count-1)
+
+    def _window_index(self, seconds: float, ticks: int) -> np.ndarray:
+        """Ring-buffer rows of the last ``seconds`` up to tick ``ticks``, oldest first."""
+        n = min(ticks, self.capacity - self.read_margin, round(seconds / self.dt))
+        end = ticks % self.capacity
+        return np.arange(end - n, end) % self.capacity if n > 0 else np.zeros(0, int)
+
+    def _lane_telemetry(self, name: str, lane: Any, rows: np.ndarray) -> Any:
+        from hri_core.run import axis_names
+        from hri_core.telemetry import LaneTelemetry
+
+        return LaneTelemetry(
+            name=name,
+            layout=lane.layout,
+            rows=rows,
+            dt=self.dt,
+            imp=np.array(lane.imp),
+            info=self.info,
+            axis_names=axis_names(self.info.n_human),
+        )
+
+    def telemetry(self, seconds: float = WINDOW_S) -> dict[str, Any]:
+        """The last ``seconds`` of both lanes, oldest first (copies)."""
+        with self.lock:
+            idx = self._window_index(seconds, self.tick_count)
+            return {
+                name: self._lane_telemetry(name, lane, lane.rows[idx])
+                for name, lane in self.lanes.items()
+            }
+
+    def running_metrics(self, seconds: float = WINDOW_S) -> dict[str, dict[str, Any]]:
+        """Peak/RMS force, human work and RMSEs over the last ``seconds``. Copies only
+        the columns it needs while holding the lock."""
+        with self.lock:
+            tel = {}
+            idx = self._window_index(seconds, self.tick_count)
+            for name, lane in self.lanes.items():
+                sl = lane.layout.slices()
+                cols = np.concatenate([np.arange(sl[f].start, sl[f].stop) for f in _METRIC_FIELDS])
+                sub = np.full((idx.size, lane.rows.shape[1]), np.nan)
+                sub[:, cols] = lane.rows[np.ix_(idx, cols)]
+                tel[name] = self._lane_telemetry(name, lane, sub)
+        from hri_core.metrics import lane_metrics
+
+        out = {}
+        for name, t in tel.items():
+            if t.rows.shape[0] < 2:
+                out[name] = {}
+                continue
+            m = lane_metrics(t, [], 0.01)
+            out[name] = {k: m[k] for k in _RUNNING_METRICS}
+        return out
+
+
+_METRIC_FIELDS = (
+    "t",
+    "x_Hd",
+    "x",
+    "xd",
+    "xdd",
+    "x_hat",
+    "x_d",
+    "xd_d",
+    "xdd_d",
+    "f",
+    "tau",
+    "q",
+    "qd",
+    "theta",
+    "flags",
+    "sim_warnings",
+)
+_RUNNING_METRICS = ("peak_abs_force", "rms_force", "human_work", "estimation_rmse", "tracking_rmse")

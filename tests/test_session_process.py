@@ -1,0 +1,189 @@
+"""The live session in its own process (app/session_process.py), through the REST API.
+
+A real child process runs the session and its 1 kHz physics thread; the tests drive it
+through ``create_api`` exactly as ``hri serve`` does, and check that what the parent
+reads from shared memory is what the child computed.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+from app.api import create_api
+from app.session import TelemetryReader
+from app.session_process import SessionProcess
+
+JSON = {"content-type": "application/json"}
+
+
+def wait_for(cond, timeout: float = 10.0, what: str = "condition") -> None:  # type: ignore[no-untyped-def]
+    deadline = time.monotonic() + timeout
+    while not cond():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out waiting for {what}")
+        time.sleep(0.02)
+
+
+@pytest.fixture(scope="module")
+def proc(tmp_path_factory: pytest.TempPathFactory) -> Iterator[SessionProcess]:
+    s = SessionProcess("panda", recordings_dir=tmp_path_factory.mktemp("rec"))
+    s.wait_ready()
+    yield s
+    s.stop()
+
+
+@pytest.fixture(scope="module")
+def client(proc: SessionProcess) -> TestClient:
+    return TestClient(create_api(proc, stats=proc.stats))
+
+
+def test_child_ticks_in_real_time(proc: SessionProcess, client: TestClient) -> None:
+    t0, k0 = time.monotonic(), proc.stats()["ticks"]
+    time.sleep(1.0)
+    h = client.get("/api/health").json()
+    rt = h["realtime"]
+    rate = (rt["ticks"] - k0) / (time.monotonic() - t0)
+    print(f"child tick rate {rate:.0f}/s, late {rt['late_fraction']:.4f}, pid {rt['pid']}")
+    assert rt["process"] == "separate" and rt["alive"] is True
+    assert rt["pid"] != os.getpid()
+    assert 800 < rate < 1100
+    assert h["robot"] == "panda"
+
+
+def test_shared_memory_rows_match_the_childs_latest_record(proc: SessionProcess) -> None:
+    proc.set_handle(proc.home + np.array([0.05, 0.0, 0.0]), source="api")
+    time.sleep(0.5)
+    proc.pause()
+    try:
+        lat = proc.latest()
+        tel = proc.telemetry(0.2)
+        assert lat["tick"] == proc.tick_count
+        for name, lt in tel.items():
+            row = lt.rows[-1]
+            sl = lt.layout.slices()
+            assert row[sl["t"]][0] == pytest.approx(lat["lanes"][name]["t"][0], abs=0)
+            np.testing.assert_array_equal(row[sl["tau"]], lat["lanes"][name]["tau"])
+            np.testing.assert_array_equal(row[sl["x"]], lat["lanes"][name]["x"])
+    finally:
+        proc.resume()
+
+
+def test_sustained_motion_intent_lane_needs_less_force(client: TestClient) -> None:
+    home = client.get("/api/state").json()["home"]
+    for i in range(60):  # 3 s sweep along y, 0.15 m
+        y = home[1] + 0.15 * np.sin(2 * np.pi * i / 60)
+        r = client.put("/api/handle", json={"x_Hd": [home[0], y, home[2]]})
+        assert r.status_code == 200
+        time.sleep(0.05)
+    m = client.get("/api/state").json()["metrics"]
+    print(
+        f"rms force fixed {m['fixed']['rms_force']:.3f} N, intent {m['intent']['rms_force']:.3f} N"
+    )
+    assert m["intent"]["rms_force"] < 0.5 * m["fixed"]["rms_force"]
+
+
+def test_bad_values_are_422_with_the_field_and_change_nothing(client: TestClient) -> None:
+    before = client.get("/api/params").json()["target_params"]
+    r = client.put("/api/params", content='{"G_H": 1e12}', headers=JSON)
+    assert r.status_code == 422 and "G_H" in r.text
+    r = client.put("/api/handle", content='{"x_Hd": [NaN, 0, 0]}', headers=JSON)
+    assert r.status_code == 422
+    assert client.get("/api/params").json()["target_params"] == before
+
+
+def test_handle_lock_is_enforced_across_the_process_boundary(client: TestClient) -> None:
+    home = client.get("/api/state").json()["home"]
+    a = client.put("/api/handle", json={"x_Hd": home, "owner": "alice", "hold": True})
+    b = client.put("/api/handle", json={"x_Hd": home, "owner": "bob", "hold": True})
+    assert a.status_code == 200 and b.status_code == 409 and "alice" in b.text
+    assert client.get("/api/handle/lock").json()["owner"] == "alice"
+    assert client.post("/api/handle/release", params={"owner": "alice"}).json()["released"]
+
+
+def test_robot_switch_maps_the_new_generation(proc: SessionProcess, client: TestClient) -> None:
+    gen = proc.generation
+    r = client.put("/api/params", json={"robot": "wrist"})
+    assert r.status_code == 200
+    assert proc.generation == gen + 1 and proc.robot == "wrist"
+    wait_for(lambda: proc.tick_count > 600, what="wrist ticks")
+    tel = proc.telemetry(0.5)
+    assert tel["intent"].layout.nh == 1 and tel["intent"].rows.shape[0] == 500
+    assert np.all(np.isfinite(tel["intent"].t))
+    old = list(Path(proc._root).glob(f"g{gen}-*"))
+    assert old == [], "the previous generation's shared files are removed"
+    assert client.put("/api/params", json={"robot": "panda"}).status_code == 200
+    assert proc.robot == "panda"
+
+
+def test_recording_round_trip(client: TestClient) -> None:
+    rid = client.post("/api/record/start").json()["id"]
+    time.sleep(0.3)
+    out = client.post("/api/record/stop").json()
+    assert out["id"] == rid and out["rows"] > 200
+    csv = client.get(f"/api/recordings/{rid}.csv")
+    assert csv.status_code == 200
+    assert len(csv.text.strip().splitlines()) == out["rows"] + 1
+
+
+def test_reader_skips_the_rows_being_overwritten() -> None:
+    class Fake(TelemetryReader):
+        capacity, dt, read_margin = 100, 0.01, 10
+
+    idx = Fake()._window_index(5.0, 1234)
+    assert idx.size == 90 and idx[-1] == 1233 % 100
+    assert 1234 % 100 not in idx  # the row being written next
+    assert Fake()._window_index(0.05, 1234).tolist() == [29, 30, 31, 32, 33]
+
+
+def test_killed_child_is_restarted_with_the_users_parameters(tmp_path: Path) -> None:
+    s = SessionProcess("wrist", recordings_dir=tmp_path)
+    try:
+        s.update_params({"robot": "wrist", "G_H": 4.0, "ramp_s": 0.0})
+        wait_for(lambda: s.params.G_H == 4.0, what="G_H ramp")
+        pid = s.pid
+        os.kill(pid, signal.SIGKILL)
+        wait_for(lambda: not s.alive(), what="the child to die")
+        lat = s.latest()  # the next call restarts it
+        assert s.pid != pid and s.restarts == 1
+        assert lat["robot"] == "wrist" and s.target_params.G_H == 4.0
+        assert "restarted" in s.message
+        wait_for(s.alive, what="the new child to tick")
+    finally:
+        s.stop()
+    assert not Path(s._root).exists(), "shared files are removed on stop"
+    assert s._proc.poll() is not None
+
+
+def test_child_exits_when_its_parent_goes(tmp_path: Path) -> None:
+    s = SessionProcess("wrist", recordings_dir=tmp_path)
+    s.wait_ready()
+    s._conn.close()  # what the parent's death looks like from the child
+    s._proc.wait(10.0)
+    assert s._proc.returncode is not None
+    s.stop()
+
+
+def test_classroom_benchmark_runs_two_sessions_side_by_side() -> None:
+    """Smoke run of benchmarks/bench_classroom.py (the figure itself is a benchmark)."""
+    import importlib.util
+
+    from .helpers import REPO
+
+    spec = importlib.util.spec_from_file_location(
+        "bench_classroom", REPO / "benchmarks" / "bench_classroom.py"
+    )
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    res = mod.run(2, 2.0)
+    print("classroom smoke:", res)
+    assert res["sessions"] == 2 and len(res["sim_over_wall_each"]) == 2
+    assert all(r > 0.5 for r in res["sim_over_wall_each"])  # both physics processes ran
