@@ -24,7 +24,9 @@ ARTIFACTS = REPO / "test-artifacts"
 
 
 class Server:
-    def __init__(self) -> None:
+    """``hri serve`` on free ports; ``extra`` adds command-line options."""
+
+    def __init__(self, extra: tuple[str, ...] = ()) -> None:
         self.port = free_port()
         self.api_port = free_port()
         self.log = tempfile.NamedTemporaryFile("w+", suffix=".log", delete=False)
@@ -38,6 +40,7 @@ class Server:
                 str(self.port),
                 "--api-port",
                 str(self.api_port),
+                *extra,
             ],
             cwd=REPO,
             stdout=self.log,
@@ -67,6 +70,17 @@ class Server:
 @pytest.fixture(scope="session")
 def server() -> Iterator[Server]:
     srv = Server()
+    yield srv
+    srv.stop()
+
+
+TOKEN = "classroom-token-123"
+
+
+@pytest.fixture(scope="session")
+def token_server() -> Iterator[Server]:
+    """A demo started with ``--token``: the 3D view sits behind the token gate."""
+    srv = Server(("--token", TOKEN))
     yield srv
     srv.stop()
 
