@@ -15,12 +15,14 @@ import socket
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 REPO = Path(__file__).resolve().parent.parent
 
 
-def rss_mib() -> float:
-    for line in Path("/proc/self/status").read_text().splitlines():
+def rss_mib(pid: int | str = "self") -> float:
+    """Resident memory [MiB] of process ``pid`` (Linux /proc)."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
         if line.startswith("VmRSS:"):
             return int(line.split()[1]) / 1024.0
     return float("nan")
@@ -32,34 +34,37 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-def soak(seconds: float, warmup: float = 10.0) -> dict[str, float]:
+def soak(seconds: float, warmup: float = 10.0, physics: str = "process") -> dict[str, Any]:
     sys.path.insert(0, str(REPO))
     from app.server import start_demo
 
-    demo = start_demo("127.0.0.1", free_port(), free_port(), "panda")
+    demo = start_demo("127.0.0.1", free_port(), free_port(), "panda", physics_mode=physics)
     try:
         s = demo.session
+        pids = demo.physics.pids()  # the GUI/API process and (default) the physics process
         s.play_scenario("panda_figure8")
         time.sleep(warmup)  # ring buffers fill, caches settle
-        rss0 = rss_mib()
+        rss0 = [rss_mib(p) for p in pids]
         demo.physics.reset_stats()
         w0 = time.perf_counter()
         end = w0 + seconds
         while time.perf_counter() < end:
-            if s.autoplay is None:  # loop the scripted handle
+            if s.latest()["autoplay"] is None:  # loop the scripted handle
                 s.play_scenario("panda_figure8")
             time.sleep(0.2)
         wall = time.perf_counter() - w0
-        sim = demo.physics.stats.ticks * s.dt  # every tick advances dt of both lanes
-        rss1 = rss_mib()
-        st = demo.physics.stats.as_dict()
+        st = demo.stats()
+        sim = st["ticks"] * s.dt  # every tick advances dt of both lanes
+        rss1 = [rss_mib(p) for p in pids]
     finally:
         demo.stop()
     return {
         "seconds": wall,
-        "rss_start_mib": rss0,
-        "rss_end_mib": rss1,
-        "rss_growth_mib": rss1 - rss0,
+        "physics": physics,
+        "rss_start_mib": sum(rss0),
+        "rss_end_mib": sum(rss1),
+        "rss_growth_mib": sum(rss1) - sum(rss0),
+        "rss_growth_mib_per_process": [b - a for a, b in zip(rss0, rss1, strict=True)],
         "sim_over_wall": sim / wall,
         "late_fraction": float(st["late_fraction"]),
         "resyncs": float(st["resyncs"]),
@@ -69,7 +74,9 @@ def soak(seconds: float, warmup: float = 10.0) -> dict[str, float]:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=3600.0)
-    res = soak(ap.parse_args().seconds)
+    ap.add_argument("--physics", choices=("process", "thread"), default="process")
+    args = ap.parse_args()
+    res = soak(args.seconds, physics=args.physics)
     print(
         f"soak {res['seconds']:.0f} s: RSS {res['rss_start_mib']:.1f} → "
         f"{res['rss_end_mib']:.1f} MiB ({res['rss_growth_mib']:+.1f}); simulated/wall "
