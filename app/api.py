@@ -339,10 +339,12 @@ def create_api(
     viser_url: str | None = None,
     static_dir: Path = STATIC_DIR,
     token: str | None = None,
+    classroom: Callable[[], dict[str, Any]] | None = None,
 ) -> FastAPI:
     """The FastAPI app over ``session``. ``stats`` returns the physics thread's pacing
     statistics (``PhysicsThread.stats.as_dict``); ``viser_url`` is the 3D view's address
-    (None: not running); ``token`` (None: open) guards every control endpoint."""
+    (None: not running); ``token`` (None: open) guards every control endpoint;
+    ``classroom`` returns the seats of classroom mode (None: not in classroom mode)."""
     if token is not None and not token:
         raise ConfigError("must be a non-empty string or None", key="token")
     static_dir = Path(static_dir)
@@ -454,6 +456,17 @@ def create_api(
             except Exception as exc:  # a stats bug must not make the server look dead
                 realtime = {"error": f"{type(exc).__name__}"}
         return {"status": "ok", **_run_state(), "realtime": realtime}
+
+    @app.get(
+        "/api/classroom",
+        tags=["status"],
+        responses={404: {"description": "not in classroom mode (hri serve --classroom N)"}},
+    )
+    def classroom_status() -> dict[str, Any]:
+        """Classroom mode: seats, who holds them, and each seat's pacing statistics."""
+        if classroom is None:
+            raise HTTPException(404, "not in classroom mode; start with hri serve --classroom N")
+        return finite_json(classroom())
 
     @app.get("/api/info", tags=["status"], responses=_doc(InfoOut))
     def info() -> dict[str, Any]:

@@ -82,7 +82,9 @@ def cmd_bench(args: argparse.Namespace) -> int:
 def cmd_serve(args: argparse.Namespace) -> int:
     from .server import serve
 
-    return serve(args.host, args.port, args.api_port, args.robot, args.token, args.physics)
+    return serve(
+        args.host, args.port, args.api_port, args.robot, args.token, args.physics, args.classroom
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -106,6 +108,14 @@ def build_parser() -> argparse.ArgumentParser:
         choices=("process", "thread"),
         default="process",
         help="run the 1 kHz physics in its own process (default) or in a thread of this one",
+    )
+    sv.add_argument(
+        "--classroom",
+        type=int,
+        default=0,
+        metavar="N",
+        help="each browser gets its own pair of arms, up to N at once (see "
+        "benchmarks/bench_classroom.py for how many one machine holds)",
     )
     sv.set_defaults(fn=cmd_serve)
     r = sub.add_parser("run", help="run a scenario headless: both lanes, metrics, figures")

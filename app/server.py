@@ -104,6 +104,13 @@ class _Updater(threading.Thread):
             time.sleep(max(0.0, min(next_scene, next_panel) - time.perf_counter()))
 
 
+class _NoUpdater:
+    """Classroom mode: each seat has its own updater."""
+
+    def stop(self) -> None:
+        pass
+
+
 @dataclass
 class Demo:
     session: Any
@@ -117,10 +124,13 @@ class Demo:
     token: str | None
     stats: Any  # () -> dict: the physics pacing statistics
     gate: Any = None  # the 3D view's token gate (app.view_gate.ViewGate), with a token
+    classroom: Any = None  # app.classroom.Classroom in classroom mode
 
     def stop(self) -> None:
         if self.gate is not None:
             self.gate.stop()
+        if self.classroom is not None:
+            self.classroom.stop()
         self.updater.stop()
         self.uvicorn_server.should_exit = True
         self.api_thread.join(5.0)
@@ -135,8 +145,11 @@ def start_demo(
     robot: str = "panda",
     token: str | None = None,
     physics_mode: str = "process",
+    classroom: int = 0,
 ) -> Demo:
-    """Start everything and return once both servers answer."""
+    """Start everything and return once both servers answer. ``classroom`` > 0: each
+    browser gets its own pair of arms, up to that many (app.classroom); the shared
+    session then serves the REST API only."""
     if physics_mode not in ("process", "thread"):
         raise HriError(f"physics_mode: 'process' or 'thread', got {physics_mode!r}")
     if not _is_loopback(host) and token is None:
@@ -174,16 +187,30 @@ def start_demo(
         vs.stop()
         physics.stop()
         raise HriError(str(exc)) from None
-    view = DemoView(vs, session, stats)
-    updater = _Updater(view)
-    updater.start()
+    room = None
+    if classroom:
+        from .classroom import Classroom
+
+        room = Classroom(vs, classroom, robot, make_updater=_Updater)
+        view: Any = None
+        updater: Any = _NoUpdater()
+    else:
+        view = DemoView(vs, session, stats)
+        updater = _Updater(view)
+        updater.start()
     shown_host = "127.0.0.1" if host in ("0.0.0.0", "::") else host
     urls = {
         "3d": f"http://{shown_host}:{port}/",
         "home": f"http://{shown_host}:{api_port}/",
         "docs": f"http://{shown_host}:{api_port}/docs",
     }
-    app = create_api(session, stats=stats, viser_url=urls["3d"], token=token)
+    app = create_api(
+        session,
+        stats=stats,
+        viser_url=urls["3d"],
+        token=token,
+        classroom=room.status if room is not None else None,
+    )
     config = uvicorn.Config(
         app, host=host, port=api_port, log_level="warning", access_log=False, lifespan="off"
     )
@@ -197,7 +224,9 @@ def start_demo(
             physics.stop()
             raise HriError(f"the API server did not start on {host}:{api_port}")
         time.sleep(0.01)
-    return Demo(session, physics, vs, view, updater, userver, api_thread, urls, token, stats, gate)
+    return Demo(
+        session, physics, vs, view, updater, userver, api_thread, urls, token, stats, gate, room
+    )
 
 
 class _InProcess:
@@ -256,15 +285,21 @@ def serve(
     robot: str,
     token: str | None,
     physics_mode: str = "process",
+    classroom: int = 0,
 ) -> int:
     t0 = time.perf_counter()
-    demo = start_demo(host, port, api_port, robot, token, physics_mode)
+    demo = start_demo(host, port, api_port, robot, token, physics_mode, classroom)
     ready = time.perf_counter() - t0
     print(f"hri-intent demo ready in {ready:.1f} s")
     view = demo.urls["3d"] + (f"?token={demo.token}" if demo.token else "")
     print(f"  3D view (drag the handle): {view}")
     print(f"  landing page, labs:        {demo.urls['home']}")
     print(f"  REST API docs:             {demo.urls['docs']}")
+    if classroom:
+        print(
+            f"  classroom mode: each browser gets its own pair of arms ({classroom} seats; "
+            "GET /api/classroom lists them); the REST API drives a shared session"
+        )
     if demo.token is not None:
         print(
             "  the 3D view and the control endpoints need this run's token (printed only "

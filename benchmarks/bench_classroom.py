@@ -1,13 +1,16 @@
-"""Classroom capacity (issue #6): how many independent live sessions (each a pair of
-Panda lanes in its own physics process, as ``hri serve`` runs one) hold 1 kHz real time
-on this machine at once?
+"""Classroom capacity (issue #6): how many seats of ``hri serve --classroom N`` (each a
+pair of Panda lanes in its own physics process, with its own 3D scene and panels) hold
+1 kHz real time on this machine at once?
 
     .venv/bin/python benchmarks/bench_classroom.py --sessions 1 2 3 4 --seconds 30
+    .venv/bin/python benchmarks/bench_classroom.py --physics-only ...   # no server, no views
 
-Each session plays panda_figure8 on a loop (the scripted handle); no browser. A session
-"holds real time" when at most 1 % of its ticks start more than 5 ms late (the demo's
-criterion, issue #4) and its real-time factor stays >= 0.99. Prints a table and one JSON
-line per count. Timing is measured here, never asserted in tests.
+Each seat is taken by a headless viser client (tests/viser_client.py) that receives
+everything a browser would, without rendering: the students' browsers run on their own
+machines. Every seat plays panda_figure8 on a loop. A seat "holds real time" when at most
+1 % of its ticks start more than 5 ms late (the demo's criterion, issue #4) and simulated
+time keeps >= 0.99 of wall time. Prints one line and one JSON line per count. Timing is
+measured here, never asserted in tests.
 """
 
 from __future__ import annotations
@@ -18,16 +21,39 @@ import os
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 from benchmarks.bench_live import cpu_seconds  # noqa: E402
 
 
-def run(n: int, seconds: float) -> dict[str, object]:
+def _classroom(n: int) -> tuple[Any, list[Any], list[Any]]:
+    """A classroom server with ``n`` seats, each taken by a headless client."""
+    from app.server import start_demo
+    from tests.browser.chromium import free_port
+    from tests.viser_client import ViserClient, wait_for
+
+    demo = start_demo("127.0.0.1", free_port(), free_port(), "panda", classroom=n)
+    url = f"ws://127.0.0.1:{demo.viser_server.get_port()}"
+    clients = [ViserClient(url) for _ in range(n)]
+    seats = demo.classroom.seats
+    wait_for(
+        lambda: len(seats) == n and all(s.view is not None for s in seats.values()),
+        timeout=120,
+        what=f"{n} seats running",
+    )
+    return demo, clients, [s.session for s in seats.values()]
+
+
+def run(n: int, seconds: float, physics_only: bool = False) -> dict[str, object]:
     from app.session_process import SessionProcess
 
-    sessions = [SessionProcess("panda") for _ in range(n)]
+    demo, clients = None, []
+    if physics_only:
+        sessions = [SessionProcess("panda") for _ in range(n)]
+    else:
+        demo, clients, sessions = _classroom(n)
     try:
         for s in sessions:
             s.wait_ready()
@@ -35,8 +61,9 @@ def run(n: int, seconds: float) -> dict[str, object]:
         time.sleep(3.0)
         for s in sessions:
             s.reset_stats()
-        pids = [s.pid for s in sessions]
+        pids = [s.pid for s in sessions] + ([os.getpid()] if demo is not None else [])
         cpu0 = [cpu_seconds(p) for p in pids if p]
+        rx0 = sum(c.bytes for c in clients)
         w0 = time.perf_counter()
         while time.perf_counter() - w0 < seconds:
             for s in sessions:
@@ -46,9 +73,16 @@ def run(n: int, seconds: float) -> dict[str, object]:
         wall = time.perf_counter() - w0
         cpu = sum(cpu_seconds(p) for p in pids if p) - sum(cpu0)
         stats = [s.stats() for s in sessions]
+        rx = (sum(c.bytes for c in clients) - rx0) / wall
+        parent_cpu = (cpu_seconds(os.getpid()) - cpu0[-1]) / wall if demo is not None else 0.0
     finally:
-        for s in sessions:
-            s.stop()
+        for c in clients:
+            c.close()
+        if demo is not None:
+            demo.stop()
+        else:
+            for s in sessions:
+                s.stop()
     late = [float(st["late_fraction"]) for st in stats]
     sim_over_wall = [int(st["ticks"]) * 0.001 / wall for st in stats]
     held = [lf <= 0.01 and r >= 0.99 for lf, r in zip(late, sim_over_wall, strict=True)]
@@ -60,6 +94,9 @@ def run(n: int, seconds: float) -> dict[str, object]:
         "max_lateness_ms_each": [float(st["max_lateness_ms"]) for st in stats],
         "all_hold_real_time": all(held),
         "cpu_cores_used": cpu / wall,
+        "gui_process_cpu_of_one_core": parent_cpu,
+        "bytes_per_s_to_each_client": rx / n if clients else 0.0,
+        "mode": "physics only" if physics_only else "classroom (server, views, clients)",
         "cpus": os.cpu_count(),
     }
 
@@ -68,17 +105,19 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--sessions", type=int, nargs="+", default=[1, 2, 3, 4])
     ap.add_argument("--seconds", type=float, default=30.0)
+    ap.add_argument("--physics-only", action="store_true")
     args = ap.parse_args()
     rows = []
     for n in args.sessions:
-        res = run(n, args.seconds)
+        res = run(n, args.seconds, args.physics_only)
         rows.append(res)
         late = res["late_fraction_each"]
         assert isinstance(late, list)
         print(
             f"{n} session(s): late ticks (> 5 ms) worst {100 * max(late):.2f} %, "
             f"simulated/wall worst {min(res['sim_over_wall_each']):.4f}, "  # type: ignore[type-var]
-            f"CPU {res['cpu_cores_used']:.2f} cores -> "
+            f"CPU {res['cpu_cores_used']:.2f} cores (GUI process "
+            f"{100 * res['gui_process_cpu_of_one_core']:.0f} % of one) -> "
             f"{'all hold real time' if res['all_hold_real_time'] else 'NOT all real time'}",
             flush=True,
         )

@@ -169,21 +169,3 @@ def test_child_exits_when_its_parent_goes(tmp_path: Path) -> None:
     s._proc.wait(10.0)
     assert s._proc.returncode is not None
     s.stop()
-
-
-def test_classroom_benchmark_runs_two_sessions_side_by_side() -> None:
-    """Smoke run of benchmarks/bench_classroom.py (the figure itself is a benchmark)."""
-    import importlib.util
-
-    from .helpers import REPO
-
-    spec = importlib.util.spec_from_file_location(
-        "bench_classroom", REPO / "benchmarks" / "bench_classroom.py"
-    )
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    res = mod.run(2, 2.0)
-    print("classroom smoke:", res)
-    assert res["sessions"] == 2 and len(res["sim_over_wall_each"]) == 2
-    assert all(r > 0.5 for r in res["sim_over_wall_each"])  # both physics processes ran

@@ -86,6 +86,14 @@ def token_server() -> Iterator[Server]:
 
 
 @pytest.fixture(scope="session")
+def classroom_server() -> Iterator[Server]:
+    """A demo in classroom mode with two seats."""
+    srv = Server(("--classroom", "2"))
+    yield srv
+    srv.stop()
+
+
+@pytest.fixture(scope="session")
 def browser() -> Iterator[Any]:
     if not os.path.exists(CHROMIUM):
         pytest.skip(f"{CHROMIUM} missing (scripts/test.sh installs Debian's chromium)")

@@ -1,0 +1,57 @@
+"""Classroom mode in a real browser: a student sees their own pair of arms and panels
+while another client holds the second seat; a third client is told the room is full.
+(The second student is a headless viser client, tests/viser_client.py: two
+software-rendered WebGL pages do not both fit on two cores.)"""
+
+from __future__ import annotations
+
+import json
+import urllib.request
+
+import pytest
+
+from ..viser_client import ViserClient, wait_for
+
+pytestmark = pytest.mark.browser
+
+
+def _room(server) -> dict:  # type: ignore[no-untyped-def]
+    with urllib.request.urlopen(server.api + "/api/classroom", timeout=10) as r:
+        return json.loads(r.read())
+
+
+def test_each_student_gets_own_arms_and_a_full_room_says_so(
+    classroom_server, browser, artifacts
+) -> None:  # type: ignore[no-untyped-def]
+    page = browser.new_context(viewport={"width": 1600, "height": 900}).new_page()
+    page.goto(classroom_server.view)
+    page.wait_for_selector("canvas", timeout=60_000)
+    page.get_by_text("Fixed-rest impedance").first.wait_for(timeout=90_000)
+    page.get_by_text("Intention estimation").last.wait_for(timeout=90_000)
+    other = ViserClient(f"ws://127.0.0.1:{classroom_server.port}")
+    try:
+        wait_for(
+            lambda: sum("realtime" in c for c in _room(classroom_server)["clients"]) == 2,
+            timeout=60,
+            what="both seats running",
+        )
+        page.wait_for_timeout(5000)
+        assert page.get_by_text("Human force f").count() >= 2
+        page.screenshot(path=str(artifacts / "classroom_seat.png"))
+        room = _room(classroom_server)
+        assert room["taken"] == 2
+        assert len({c["realtime"]["pid"] for c in room["clients"]}) == 2
+        page.close()  # frees seat 1 ...
+        wait_for(lambda: _room(classroom_server)["taken"] == 1, what="seat 1 freed")
+        third = browser.new_context(viewport={"width": 1200, "height": 700}).new_page()
+        third.goto(classroom_server.view)  # ... which the next student takes
+        third.get_by_text("Fixed-rest impedance").first.wait_for(timeout=90_000)
+        fourth = browser.new_context(viewport={"width": 1200, "height": 700}).new_page()
+        fourth.goto(classroom_server.view)
+        fourth.get_by_text("The classroom is full").first.wait_for(timeout=60_000)
+        fourth.screenshot(path=str(artifacts / "classroom_full.png"))
+        assert _room(classroom_server)["turned_away"] >= 1
+        third.close()
+        fourth.close()
+    finally:
+        other.close()
