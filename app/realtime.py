@@ -16,8 +16,10 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-from .session import LiveSession
+if TYPE_CHECKING:
+    from .session import LiveSession
 
 LATE_S = 0.005  # [s]
 RESYNC_S = 0.05  # [s]

@@ -537,19 +537,20 @@ class SessionProcess(TelemetryReader):
     def stats(self) -> dict[str, Any]:
         """The child's pacing statistics (as ``PhysicsThread.stats.as_dict``) plus the
         process's pid, liveness and restarts."""
+        from .realtime import RealtimeStats
+
         self.wait_ready()
         st = self._status
-        ticks = int(st[S["ticks"]])
-        late = int(st[S["late_ticks"]])
-        return {
-            "ticks": ticks,
-            "late_ticks": late,
-            "late_fraction": late / ticks if ticks else 0.0,
-            "resyncs": int(st[S["resyncs"]]),
-            "max_lateness_ms": 1e3 * float(st[S["max_lateness_s"]]),
-            "real_time_factor": float(st[S["real_time_factor"]]),
-            "tick_time_us_median": float(st[S["tick_time_us_median"]]),
-            "behind": bool(st[S["behind"]]),
+        rs = RealtimeStats(
+            ticks=int(st[S["ticks"]]),
+            late_ticks=int(st[S["late_ticks"]]),
+            resyncs=int(st[S["resyncs"]]),
+            max_lateness_s=float(st[S["max_lateness_s"]]),
+            real_time_factor=float(st[S["real_time_factor"]]),
+            tick_time_us_median=float(st[S["tick_time_us_median"]]),
+            behind=bool(st[S["behind"]]),
+        )
+        return rs.as_dict() | {
             "process": "separate",
             "pid": self.pid,
             "alive": self.alive(),

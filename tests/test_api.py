@@ -642,3 +642,16 @@ def test_handle_lock_one_driver_at_a_time() -> None:
     assert r.status_code == 200 and s.handle[0] == 0.4
     r = client.put("/api/handle", json={"x_Hd": [0.1], "owner": "bad owner!"})
     assert r.status_code == 422
+
+
+def test_classroom_endpoint_outside_classroom_mode_is_404_with_how_to() -> None:
+    _, client = make()
+    r = client.get("/api/classroom")
+    assert r.status_code == 404 and "--classroom" in r.json()["detail"]
+
+
+def test_classroom_endpoint_reports_the_seats() -> None:
+    session = LiveSession("wrist")
+    room = {"seats": 3, "taken": 1, "turned_away": 0, "clients": [{"client_id": 4}]}
+    client = TestClient(create_api(session, classroom=lambda: room))
+    assert client.get("/api/classroom").json() == room

@@ -15,7 +15,7 @@ import pytest
 from app.server import start_demo
 
 from .browser.chromium import free_port
-from .helpers import REPO
+from .helpers import load_benchmark
 from .viser_client import ViserClient, wait_for
 
 
@@ -90,15 +90,7 @@ def test_each_client_gets_its_own_arms_and_a_full_room_says_so(demo) -> None:  #
 
 def test_classroom_benchmark_runs_two_sessions_side_by_side() -> None:
     """Smoke run of benchmarks/bench_classroom.py (the figure itself is a benchmark)."""
-    import importlib.util
-
-    spec = importlib.util.spec_from_file_location(
-        "bench_classroom", REPO / "benchmarks" / "bench_classroom.py"
-    )
-    assert spec is not None and spec.loader is not None
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    res = mod.run(2, 2.0)
+    res = load_benchmark("bench_classroom").run(2, 2.0)
     print("classroom smoke:", res)
     assert res["sessions"] == 2 and len(res["sim_over_wall_each"]) == 2
     assert all(r > 0.5 for r in res["sim_over_wall_each"])  # both physics processes ran

@@ -13,7 +13,6 @@ import time
 from collections.abc import Iterator
 from typing import Any
 
-import msgspec
 import pytest
 import viser
 from websockets.asyncio.client import connect
@@ -23,6 +22,7 @@ from app.session import LiveSession
 
 from .browser.chromium import free_port
 from .helpers import run_async
+from .viser_client import CAMERA, encode
 
 
 @pytest.fixture(scope="module")
@@ -36,32 +36,13 @@ def demo() -> Iterator[tuple[viser.ViserServer, DemoView, LiveSession]]:
 
 
 def _msg(uuid: str, value: Any) -> bytes:
-    return msgspec.msgpack.encode(
-        {"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": value}}
-    )
-
-
-# viser counts a websocket as a client once it has reported its camera, as a browser does
-CAMERA = msgspec.msgpack.encode(
-    {
-        "type": "ViewerCameraMessage",
-        "wxyz": [1.0, 0.0, 0.0, 0.0],
-        "position": [1.0, 1.0, 1.0],
-        "fov": 1.0,
-        "near": 0.01,
-        "far": 100.0,
-        "image_height": 600,
-        "image_width": 800,
-        "look_at": [0.0, 0.0, 0.0],
-        "up_direction": [0.0, 0.0, 1.0],
-    }
-)
+    return encode({"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": value}})
 
 
 async def _send(port: int, frames: list[bytes], settle: float = 0.6) -> None:
     proto = f"viser-v{viser.__version__}"
     async with connect(f"ws://127.0.0.1:{port}", subprotocols=[proto], max_size=None) as ws:
-        for f in [CAMERA, *frames]:
+        for f in [encode(CAMERA), *frames]:  # a client once it has a camera
             await ws.send(f)
             await asyncio.sleep(0.05)
         end = time.monotonic() + settle  # let the callbacks run (viser's thread pool)
