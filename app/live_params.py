@@ -93,4 +93,8 @@ class ParamsUpdate(BaseModel):
 
 STRUCTURAL = frozenset({"robot", "p", "inner_loop", "teaching_mode"})
 TEACHING_SPEED = 0.25  # [m/s] ISO/TS 15066 reduced speed for collaborative operation
+# The safety layer bounds the *reference* speed; the arm tracks it with a small lag and
+# overshoot (0.256 m/s measured at a 0.25 m/s bound, tests/test_reliability.py), so the
+# reference is bounded 10 % lower to keep the measured end-effector speed <= 0.25 m/s.
+TEACHING_REFERENCE_SPEED = 0.9 * TEACHING_SPEED  # [m/s]
 CONTINUOUS = frozenset({"G_H", "C_H", "M_d", "C_d", "G_d", "alpha", "dead_zone"})

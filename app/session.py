@@ -29,7 +29,13 @@ from hri_core.run import axis_names
 from hri_core.safety import FLAG_STALE_INPUT, flag_names
 from hri_core.scenario import SCENARIO_DIR, Scenario, load_scenario, load_scenario_data
 
-from .live_params import CONTINUOUS, STRUCTURAL, TEACHING_SPEED, LiveParams, ParamsUpdate
+from .live_params import (
+    CONTINUOUS,
+    STRUCTURAL,
+    TEACHING_REFERENCE_SPEED,
+    LiveParams,
+    ParamsUpdate,
+)
 from .live_reader import WINDOW_S, HandleBusy, Recording, TelemetryReader
 
 BASE_SCENARIO = {"panda": "panda_reach.toml", "wrist": "paper_time_varying.toml"}
@@ -456,5 +462,5 @@ def _apply_params(data: dict[str, Any], p: LiveParams) -> dict[str, Any]:
             est["centers"] = "paper"
     data.setdefault("controller", {})["kind"] = p.inner_loop
     if p.teaching_mode and data.get("plant", {}).get("kind") == "panda":
-        data.setdefault("safety", {})["max_speed"] = TEACHING_SPEED
+        data.setdefault("safety", {})["max_speed"] = TEACHING_REFERENCE_SPEED
     return data

@@ -102,6 +102,6 @@ def test_handle_dragged_10_m_away_in_teaching_mode() -> None:
         v = np.linalg.norm(t["xd"], axis=1)
         print(name, "max |f|", f.max(), "N; max speed", v.max(), "m/s")
         assert f.max() <= 140.0 + 1e-9  # ISO/TS 15066 quasi-static hand limit
-        assert v.max() <= 0.25 * 1.05  # teaching mode: reduced speed (+5 % tracking)
+        assert v.max() <= 0.25  # teaching mode: ISO/TS 15066 reduced speed, measured
         assert int(t["sim_warnings"][-1]) == 0
         assert np.all(np.isfinite(t["tau"]))
