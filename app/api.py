@@ -157,13 +157,17 @@ class ParamsOut(BaseModel):
 
 
 class HealthOut(BaseModel):
-    status: str = "ok"
+    status: str = Field(
+        "ok", description="'ok', or 'physics not running' when the physics process is down"
+    )
     robot: str
     t: float | None
     tick: int
     paused: bool
     realtime: dict[str, Any] | None = Field(
-        None, description="pacing statistics of the 1 kHz physics thread (null: no thread)"
+        None,
+        description="pacing statistics of the 1 kHz physics loop, with the physics "
+        "process's pid, liveness and restarts (null: no physics loop running)",
     )
 
 
@@ -455,7 +459,9 @@ def create_api(
                 realtime = finite_json(stats())
             except Exception as exc:  # a stats bug must not make the server look dead
                 realtime = {"error": f"{type(exc).__name__}"}
-        return {"status": "ok", **_run_state(), "realtime": realtime}
+        down = isinstance(realtime, dict) and realtime.get("alive") is False
+        status = "physics not running" if down else "ok"
+        return {"status": status, **_run_state(), "realtime": realtime}
 
     @app.get(
         "/api/classroom",

@@ -151,6 +151,9 @@ def test_killed_child_is_restarted_with_the_users_parameters(tmp_path: Path) -> 
         pid = s.pid
         os.kill(pid, signal.SIGKILL)
         wait_for(lambda: not s.alive(), what="the child to die")
+        health = TestClient(create_api(s, stats=s.stats)).get("/api/health").json()
+        assert health["status"] == "physics not running"
+        assert health["realtime"]["alive"] is False
         lat = s.latest()  # the next call restarts it
         assert s.pid != pid and s.restarts == 1
         assert lat["robot"] == "wrist" and s.target_params.G_H == 4.0
