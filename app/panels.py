@@ -648,12 +648,18 @@ class ControlPanel:
             or self._late_recent > 0.05
             or getattr(self, "_resync_recent", 0) > 0
         )
-        if lat["paused"]:
+        if st.get("alive") is False:
+            parts.append(
+                "<span style='color:#c0392b'>**⚠ the physics process is not running**</span>"
+            )
+        elif lat["paused"]:
             parts.append("⏸ **paused**")
         elif behind:
             parts.append(
                 "<span style='color:#c0392b'>**⚠ physics is falling behind real time**</span>"
             )
+        if st.get("restarts"):
+            parts.append(f"physics process restarted {int(st['restarts'])}×")
         src = lat.get("handle_source", "none")
         extra = f"autoplay **{lat['autoplay']}**" if lat.get("autoplay") else f"handle: {src}"
         if lat.get("handle_owner"):
