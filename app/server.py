@@ -15,6 +15,7 @@ import io
 import ipaddress
 import os
 import secrets
+import signal
 import socket
 import threading
 import time
@@ -308,6 +309,11 @@ def serve(
         )
         print(f"  token: {demo.token}")
     print("Ctrl-C stops.")
+
+    def _terminate(_signum: int, _frame: Any) -> None:
+        raise KeyboardInterrupt  # SIGTERM (a service manager, a test) stops cleanly too
+
+    signal.signal(signal.SIGTERM, _terminate)
     try:
         while demo.api_thread.is_alive():
             time.sleep(0.5)

@@ -94,6 +94,32 @@ _ERRORS: dict[str, type[HriError]] = {
 }
 
 
+SHM_PREFIX = "hri-live-"
+
+
+def _sweep_stale() -> None:
+    """Remove shared folders left by sessions whose parent process is gone (killed with
+    SIGKILL, so neither it nor its child could clean up)."""
+    base = Path(_shm_root() or tempfile.gettempdir())
+    for d in base.glob(f"{SHM_PREFIX}*"):
+        try:
+            pid = int((d / "owner").read_text())
+        except (OSError, ValueError):
+            continue  # not ours, or still being created
+        if pid != os.getpid() and not _pid_alive(pid):
+            shutil.rmtree(d, ignore_errors=True)
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
 def _shm_root() -> str | None:
     """Where the shared files go: RAM-backed /dev/shm when there is one, else the
     temporary directory (the page cache keeps it in memory just the same)."""
@@ -275,6 +301,9 @@ def _host_main(
         host.serve(conn)
     finally:
         physics.stop()
+        # the parent may be gone (killed): nobody else would remove the shared files.
+        # Its own mappings stay valid after the unlink.
+        shutil.rmtree(root, ignore_errors=True)
 
 
 # ======================================================================================
@@ -325,7 +354,9 @@ class SessionProcess(TelemetryReader):
 
     # ------------------------------------------------------------------ process
     def _spawn(self) -> None:
-        self._root = Path(tempfile.mkdtemp(prefix="hri-live-", dir=_shm_root()))
+        _sweep_stale()
+        self._root = Path(tempfile.mkdtemp(prefix=SHM_PREFIX, dir=_shm_root()))
+        (self._root / "owner").write_text(str(os.getpid()))
         self._arrays = SharedArrays(self._root)
         # a fresh interpreter (not fork: this process runs threads; not multiprocessing's
         # spawn: that re-imports the caller's __main__), talking over a socket pair

@@ -171,4 +171,25 @@ def test_child_exits_when_its_parent_goes(tmp_path: Path) -> None:
     s._conn.close()  # what the parent's death looks like from the child
     s._proc.wait(10.0)
     assert s._proc.returncode is not None
+    assert not Path(s._root).exists(), "the child removes the shared files itself"
     s.stop()
+
+
+def test_folders_of_dead_sessions_are_swept(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    from app.session_process import SHM_PREFIX, _shm_root
+
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    base = Path(_shm_root() or tmp_path)
+    stale = base / f"{SHM_PREFIX}test-stale"
+    stale.mkdir(exist_ok=True)
+    (stale / "owner").write_text(str(dead.pid))
+    (stale / "g1-fixed-rows.f64").write_bytes(b"\0" * 64)
+    s = SessionProcess("wrist", recordings_dir=tmp_path)
+    try:
+        assert not stale.exists()
+    finally:
+        s.stop()
