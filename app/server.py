@@ -82,6 +82,8 @@ class _Updater(threading.Thread):
         self.view = view
         self._stop_event = threading.Event()
         self.errors = 0
+        self.scene_updates = 0  # done so far (benchmarks read the rates)
+        self.panel_updates = 0
 
     def stop(self) -> None:
         self._stop_event.set()
@@ -94,9 +96,11 @@ class _Updater(threading.Thread):
             try:
                 if now >= next_scene:
                     self.view.update_scene()
+                    self.scene_updates += 1
                     next_scene = max(next_scene + 1.0 / SCENE_HZ, now)
                 if now >= next_panel:
                     self.view.update_panels()
+                    self.panel_updates += 1
                     next_panel = max(next_panel + 1.0 / PANEL_HZ, now)
             except Exception as exc:  # a GUI glitch must not stop the demo; count it
                 self.errors += 1

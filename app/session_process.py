@@ -582,6 +582,7 @@ class SessionProcess(TelemetryReader):
             behind=bool(st[S["behind"]]),
         )
         return rs.as_dict() | {
+            "heartbeat_s": float(st[S["heartbeat"]]),  # child's time.monotonic() at its last tick
             "process": "separate",
             "pid": self.pid,
             "alive": self.alive(),

@@ -64,6 +64,10 @@ def run(n: int, seconds: float, physics_only: bool = False) -> dict[str, object]
         pids = [s.pid for s in sessions] + ([os.getpid()] if demo is not None else [])
         cpu0 = [cpu_seconds(p) for p in pids if p]
         rx0 = sum(c.bytes for c in clients)
+        time.sleep(0.1)  # the reset statistics are published at the next tick
+        st0 = [s.stats() for s in sessions]
+        updaters = [] if demo is None else [seat.updater for seat in demo.classroom.seats.values()]
+        ups0 = [(u.scene_updates, u.panel_updates) for u in updaters]
         w0 = time.perf_counter()
         while time.perf_counter() - w0 < seconds:
             for s in sessions:
@@ -73,6 +77,13 @@ def run(n: int, seconds: float, physics_only: bool = False) -> dict[str, object]
         wall = time.perf_counter() - w0
         cpu = sum(cpu_seconds(p) for p in pids if p) - sum(cpu0)
         stats = [s.stats() for s in sessions]
+        # simulated over wall time, both by the child's own clock (tick count, heartbeat)
+        sim_over_wall = [
+            (int(b["ticks"]) - int(a["ticks"])) * 0.001 / (b["heartbeat_s"] - a["heartbeat_s"])
+            for a, b in zip(st0, stats, strict=True)
+        ]
+        scene_hz = [(u.scene_updates - a) / wall for u, (a, _) in zip(updaters, ups0, strict=True)]
+        panel_hz = [(u.panel_updates - b) / wall for u, (_, b) in zip(updaters, ups0, strict=True)]
         rx = (sum(c.bytes for c in clients) - rx0) / wall
         parent_cpu = (cpu_seconds(os.getpid()) - cpu0[-1]) / wall if demo is not None else 0.0
     finally:
@@ -84,7 +95,6 @@ def run(n: int, seconds: float, physics_only: bool = False) -> dict[str, object]
             for s in sessions:
                 s.stop()
     late = [float(st["late_fraction"]) for st in stats]
-    sim_over_wall = [int(st["ticks"]) * 0.001 / wall for st in stats]
     held = [lf <= 0.01 and r >= 0.99 for lf, r in zip(late, sim_over_wall, strict=True)]
     return {
         "sessions": n,
@@ -93,8 +103,12 @@ def run(n: int, seconds: float, physics_only: bool = False) -> dict[str, object]
         "sim_over_wall_each": sim_over_wall,
         "max_lateness_ms_each": [float(st["max_lateness_ms"]) for st in stats],
         "all_hold_real_time": all(held),
+        # every seat's view refreshed at >= 20 Hz (panels, issue #4) and >= 50 Hz (scene)
+        "views_keep_up": bool(updaters) and min(panel_hz) >= 19.0 and min(scene_hz) >= 50.0,
         "cpu_cores_used": cpu / wall,
         "gui_process_cpu_of_one_core": parent_cpu,
+        "scene_hz_each": scene_hz,  # target ~60 (server.SCENE_HZ)
+        "panel_hz_each": panel_hz,  # target >= 20 (issue #4)
         "bytes_per_s_to_each_client": rx / n if clients else 0.0,
         "mode": "physics only" if physics_only else "classroom (server, views, clients)",
         "cpus": os.cpu_count(),
@@ -117,8 +131,11 @@ def main() -> None:
             f"{n} session(s): late ticks (> 5 ms) worst {100 * max(late):.2f} %, "
             f"simulated/wall worst {min(res['sim_over_wall_each']):.4f}, "  # type: ignore[type-var]
             f"CPU {res['cpu_cores_used']:.2f} cores (GUI process "
-            f"{100 * res['gui_process_cpu_of_one_core']:.0f} % of one) -> "
-            f"{'all hold real time' if res['all_hold_real_time'] else 'NOT all real time'}",
+            f"{100 * res['gui_process_cpu_of_one_core']:.0f} % of one); views refreshed "
+            f"{min(res['scene_hz_each'], default=0):.0f} Hz scene, "  # type: ignore[type-var]
+            f"{min(res['panel_hz_each'], default=0):.0f} Hz panels (slowest seat) -> "  # type: ignore[type-var]
+            f"physics: {'all hold real time' if res['all_hold_real_time'] else 'NOT all real time'}"
+            f"; views: {'keep up' if res['views_keep_up'] else 'fall behind'}",
             flush=True,
         )
         print(json.dumps(res), flush=True)
