@@ -14,7 +14,6 @@ How many seats one machine holds in real time: ``benchmarks/bench_classroom.py``
 from __future__ import annotations
 
 import threading
-import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -64,7 +63,6 @@ class Seat:
     target: ClientTarget
     view: Any = None  # DemoView, once built
     updater: Any = None  # server._Updater
-    joined_wall: float = 0.0  # [s] time.time()
     error: str | None = None
 
 
@@ -102,7 +100,7 @@ class Classroom:
                     "Ask your instructor, or try again when someone leaves."
                 )
                 return
-            seat = Seat(client.client_id, None, ClientTarget(client), joined_wall=time.time())
+            seat = Seat(client.client_id, None, ClientTarget(client))
             self.seats[client.client_id] = seat
         note = client.gui.add_markdown("Starting your own pair of arms…")
         try:

@@ -162,7 +162,8 @@ def start_demo(
     _prefer_this_process()  # before the child starts: it inherits the priority
     check_port_free(host, port, "3D view")
     check_port_free(host, api_port, "API")
-    physics, stats = _start_physics(robot, physics_mode)  # the child loads meanwhile
+    physics = _start_physics(robot, physics_mode)  # the child loads meanwhile
+    stats = physics.stats
 
     import uvicorn
     import viser
@@ -254,6 +255,9 @@ class _InProcess:
     def reset_stats(self) -> None:
         self.thread.reset_stats()
 
+    def stats(self) -> dict[str, Any]:
+        return self.thread.stats.as_dict() | {"process": "same"}
+
     def pids(self) -> list[int]:
         return [os.getpid()]
 
@@ -270,17 +274,16 @@ class _ChildProcess:
     def reset_stats(self) -> None:
         self.session.reset_stats()
 
+    def stats(self) -> dict[str, Any]:
+        return self.session.stats()
+
     def pids(self) -> list[int]:
         return [os.getpid(), *([self.session.pid] if self.session.pid else [])]
 
 
-def _start_physics(robot: str, mode: str) -> tuple[Any, Any]:
-    """The running session and a ``stats()`` callable for the GUI and the API."""
-    if mode == "thread":
-        p: Any = _InProcess(robot)
-        return p, lambda: p.thread.stats.as_dict() | {"process": "same"}
-    c = _ChildProcess(robot)
-    return c, c.session.stats
+def _start_physics(robot: str, mode: str) -> _InProcess | _ChildProcess:
+    """The running session (``.session``) with ``stop``, ``reset_stats``, ``stats``."""
+    return _InProcess(robot) if mode == "thread" else _ChildProcess(robot)
 
 
 def serve(

@@ -382,6 +382,8 @@ class SessionProcess(TelemetryReader):
 
     def wait_ready(self, timeout: float = START_TIMEOUT_S) -> None:
         """Block until the child runs (first start after an install compiles ~15 s)."""
+        if self._ready:  # the common case, without waiting for a call in flight
+            return
         with self._rpc_lock:
             if self._ready:
                 return

@@ -32,7 +32,8 @@ def _classroom(n: int) -> tuple[Any, list[Any], list[Any]]:
     """A classroom server with ``n`` seats, each taken by a headless client."""
     from app.server import start_demo
     from tests.browser.chromium import free_port
-    from tests.viser_client import ViserClient, wait_for
+    from tests.helpers import wait_for
+    from tests.viser_client import ViserClient
 
     demo = start_demo("127.0.0.1", free_port(), free_port(), "panda", classroom=n)
     url = f"ws://127.0.0.1:{demo.viser_server.get_port()}"

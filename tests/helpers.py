@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import time
 from pathlib import Path
 from typing import Any
 
@@ -40,3 +41,12 @@ def load_benchmark(name: str) -> Any:
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     return mod
+
+
+def wait_for(cond: Any, timeout: float = 20.0, what: str = "condition") -> None:
+    """Poll ``cond()`` every 50 ms; fail naming ``what`` after ``timeout`` [s]."""
+    deadline = time.monotonic() + timeout
+    while not cond():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out waiting for {what}")
+        time.sleep(0.05)

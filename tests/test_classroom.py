@@ -15,8 +15,8 @@ import pytest
 from app.server import start_demo
 
 from .browser.chromium import free_port
-from .helpers import load_benchmark
-from .viser_client import ViserClient, wait_for
+from .helpers import load_benchmark, wait_for
+from .viser_client import ViserClient
 
 
 def _classroom(demo: Any) -> dict[str, Any]:

@@ -21,15 +21,9 @@ from app.api import create_api
 from app.session import TelemetryReader
 from app.session_process import SessionProcess
 
+from .helpers import wait_for
+
 JSON = {"content-type": "application/json"}
-
-
-def wait_for(cond, timeout: float = 10.0, what: str = "condition") -> None:  # type: ignore[no-untyped-def]
-    deadline = time.monotonic() + timeout
-    while not cond():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
-        time.sleep(0.02)
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,8 @@ import urllib.request
 
 import pytest
 
-from ..viser_client import ViserClient, wait_for
+from ..helpers import wait_for
+from ..viser_client import ViserClient
 
 pytestmark = pytest.mark.browser
 
