@@ -67,7 +67,7 @@ class Server:
             self.proc.kill()
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")  # one demo running at a time: two cores
 def server() -> Iterator[Server]:
     srv = Server()
     yield srv
@@ -77,7 +77,7 @@ def server() -> Iterator[Server]:
 TOKEN = "classroom-token-123"
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")  # one demo running at a time: two cores
 def token_server() -> Iterator[Server]:
     """A demo started with ``--token``: the 3D view sits behind the token gate."""
     srv = Server(("--token", TOKEN))
@@ -85,7 +85,7 @@ def token_server() -> Iterator[Server]:
     srv.stop()
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")  # one demo running at a time: two cores
 def classroom_server() -> Iterator[Server]:
     """A demo in classroom mode with two seats."""
     srv = Server(("--classroom", "2"))

@@ -38,7 +38,7 @@ def test_each_student_gets_own_arms_and_a_full_room_says_so(
         )
         page.wait_for_timeout(5000)
         assert page.get_by_text("Human force f").count() >= 2
-        page.screenshot(path=str(artifacts / "classroom_seat.png"))
+        page.screenshot(path=str(artifacts / "classroom_seat.png"), timeout=90_000)
         room = _room(classroom_server)
         assert room["taken"] == 2
         assert len({c["realtime"]["pid"] for c in room["clients"]}) == 2
@@ -50,7 +50,7 @@ def test_each_student_gets_own_arms_and_a_full_room_says_so(
         fourth = browser.new_context(viewport={"width": 1200, "height": 700}).new_page()
         fourth.goto(classroom_server.view)
         fourth.get_by_text("The classroom is full").first.wait_for(timeout=60_000)
-        fourth.screenshot(path=str(artifacts / "classroom_full.png"))
+        fourth.screenshot(path=str(artifacts / "classroom_full.png"), timeout=90_000)
         assert _room(classroom_server)["turned_away"] >= 1
         third.close()
         fourth.close()

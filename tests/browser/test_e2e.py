@@ -47,7 +47,7 @@ def test_page_shows_both_arms_and_panels(server, browser, artifacts) -> None:  #
     page = _open(browser, server.view)
     assert page.get_by_text("Human force f").count() >= 2  # a force chart in each lane panel
     shot = artifacts / "e2e_page.png"
-    page.screenshot(path=str(shot))
+    page.screenshot(path=str(shot), timeout=90_000)
     # the 3D canvas drew something (not a blank frame): many distinct colours
     from PIL import Image
 
@@ -73,7 +73,7 @@ def test_rest_handle_moves_both_arms_and_intent_needs_less_force(
         _send(server.api + "/api/handle", "PUT", {"x_Hd": target.tolist()})
         time.sleep(0.05)
     s1 = _get(server.api + "/api/state")
-    page.screenshot(path=str(artifacts / "e2e_rest_motion.png"))
+    page.screenshot(path=str(artifacts / "e2e_rest_motion.png"), timeout=90_000)
     for n in ("fixed", "intent"):
         moved = np.linalg.norm(np.array(s1["lanes"][n]["x"]) - x0[n])
         assert moved > 0.01, (n, moved)  # both arms followed the handle
@@ -102,7 +102,7 @@ def test_dragging_the_gizmo_moves_the_handle(server, browser, artifacts) -> None
     _send(server.api + "/api/reset", "POST")
     page = _open(browser, server.view)
     before = artifacts / "e2e_drag_before.png"
-    page.screenshot(path=str(before))
+    page.screenshot(path=str(before), timeout=90_000)
     pts = _gizmo_pixels(str(before))
     assert len(pts) > 20, "the handle gizmo's arrow is not visible"
     # the arrow's pixels: start on them, move along the arrow's screen direction
@@ -120,7 +120,7 @@ def test_dragging_the_gizmo_moves_the_handle(server, browser, artifacts) -> None
         page.wait_for_timeout(120)
     page.wait_for_timeout(500)
     state = _get(server.api + "/api/state")
-    page.screenshot(path=str(artifacts / "e2e_drag_during.png"))
+    page.screenshot(path=str(artifacts / "e2e_drag_during.png"), timeout=90_000)
     page.mouse.up()
     h1 = np.array(state["handle"])
     print("handle moved by", h1 - h0, "source", state["handle_source"])

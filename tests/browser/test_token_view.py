@@ -35,7 +35,7 @@ def test_view_without_token_is_refused_with_help(token_server, browser, artifact
     resp = page.goto(token_server.view)
     assert resp is not None and resp.status == 401
     assert "?token=" in page.content()
-    page.screenshot(path=str(artifacts / "token_view_refused.png"))
+    page.screenshot(path=str(artifacts / "token_view_refused.png"), timeout=90_000)
     wrong = page.goto(token_server.view + "?token=wrong")
     assert wrong is not None and wrong.status == 401
     page.close()
@@ -50,7 +50,7 @@ def test_view_with_token_shows_the_demo(token_server, browser, artifacts) -> Non
     page.wait_for_timeout(8000)
     assert page.get_by_text("Human force f").count() >= 2
     shot = artifacts / "token_view.png"
-    page.screenshot(path=str(shot))
+    page.screenshot(path=str(shot), timeout=90_000)
     from PIL import Image
 
     img = np.asarray(Image.open(shot).convert("RGB"))[:, 400:1100]
