@@ -224,15 +224,29 @@ def _format_validation(exc: ValidationError) -> ConfigError:
     return ConfigError(msg, key=key)
 
 
-def _set_dotted(data: dict[str, Any], dotted: str, value: Any) -> None:
+def set_dotted(data: dict[str, Any], dotted: str, value: Any) -> None:
+    """Set ``a.b.c`` in nested tables; a numeric part indexes a list (``reaches.0.duration``
+    changes the first reach)."""
     parts = dotted.split(".")
-    node = data
-    for p in parts[:-1]:
-        nxt = node.setdefault(p, {})
-        if not isinstance(nxt, dict):
-            raise ConfigError(f"cannot set a key below a value ({p} is not a table)", key=dotted)
-        node = nxt
-    node[parts[-1]] = value
+    node: Any = data
+    for i, p in enumerate(parts):
+        last = i == len(parts) - 1
+        if isinstance(node, list):
+            if not p.isdigit() or int(p) >= len(node):
+                raise ConfigError(
+                    f"{p!r} is not an index of this list of {len(node)} entries", key=dotted
+                )
+            if last:
+                node[int(p)] = value
+                return
+            node = node[int(p)]
+            continue
+        if not isinstance(node, dict):
+            raise ConfigError("cannot set a key below a value (not a table)", key=dotted)
+        if last:
+            node[p] = value
+            return
+        node = node.setdefault(p, {})
 
 
 def parse_override(text: str) -> tuple[str, Any]:
@@ -242,7 +256,7 @@ def parse_override(text: str) -> tuple[str, Any]:
         raise ConfigError(f"expected KEY=VALUE, got {text!r}", key="--set")
     key, raw = text.split("=", 1)
     key = key.strip()
-    if not key or not all(part.isidentifier() for part in key.split(".")):
+    if not key or not all(part.isidentifier() or part.isdigit() for part in key.split(".")):
         raise ConfigError(f"not a dotted key: {key!r}", key="--set")
     raw = raw.strip()
     try:
@@ -277,7 +291,7 @@ class Scenario:
         data = self.spec.model_dump(mode="python")
         for text in overrides:
             key, value = parse_override(text)
-            _set_dotted(data, key, value)
+            set_dotted(data, key, value)
         return Scenario.from_dict(data, self.base_dir)
 
     # -- builders --------------------------------------------------------------------------
@@ -513,7 +527,7 @@ def _resolve_base(data: dict[str, Any], path: Path, depth: int) -> dict[str, Any
         raise ConfigError("must be a file name (string)", key="base")
     if depth >= 8:
         raise ConfigError("more than 8 nested bases (a cycle?)", key="base")
-    bp = (path.parent / base).resolve()
+    bp = resolve_scenario_path(base, path.parent)
     try:
         base_data = tomllib.loads(bp.read_text(encoding="utf-8"))
     except OSError as exc:
@@ -545,7 +559,7 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scena
     data = load_scenario_data(p)
     for text_ov in overrides or []:
         key, value = parse_override(text_ov)
-        _set_dotted(data, key, value)
+        set_dotted(data, key, value)
     try:
         return Scenario.from_dict(data, p.parent)
     except ConfigError as exc:
@@ -553,6 +567,31 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scena
 
 
 SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
+
+
+def shipped_scenarios() -> list[str]:
+    """Names of the scenarios shipped in :data:`SCENARIO_DIR`."""
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
+
+
+def resolve_scenario_path(name_or_path: str | Path, base_dir: Path | None = None) -> Path:
+    """A scenario file from a path (absolute, or relative to ``base_dir`` or the current
+    folder) or from the bare name of a shipped scenario (``paper_time_varying``). An
+    unknown name lists the shipped ones."""
+    p = Path(name_or_path)
+    candidates = [p] if p.is_absolute() else [(base_dir or Path.cwd()) / p, Path.cwd() / p]
+    for c in candidates:
+        if c.is_file():
+            return c.resolve()
+    stem = p.name.removesuffix(".toml")
+    shipped = SCENARIO_DIR / f"{stem}.toml"
+    if p.parent == Path(".") and shipped.is_file():
+        return shipped
+    raise ConfigError(
+        f"no scenario file or shipped scenario named {str(name_or_path)!r}; shipped: "
+        + ", ".join(shipped_scenarios()),
+        key="scenario",
+    )
 DEFAULT_REPLAY_BASE = {1: "paper_time_varying.toml", 3: "panda_reach.toml"}
 
 
@@ -575,5 +614,5 @@ def replay_scenario(
     data["intention"] = {"kind": "recorded", "file": str(recording.resolve())}
     for text in overrides or []:
         key, value = parse_override(text)
-        _set_dotted(data, key, value)
+        set_dotted(data, key, value)
     return Scenario.from_dict(data, base_path.parent)
