@@ -302,7 +302,8 @@ class Population:
         pop = Population(spec, base, n_axes)
         # validate every key against the scenario schema: sample subject 0 of each
         # behaviour with every distribution at a draw, and build its scenario
-        for b in spec.behaviours or [None]:
+        checks: list[Behaviour | None] = [*spec.behaviours] or [None]
+        for b in checks:
             pop._validate_with(b)
         return pop
 
