@@ -108,6 +108,7 @@ def _component_times(lane: Lane, n: int) -> dict[str, float]:
             lane._S,
             lane._r,
             est.ref,
+            est.assist_mass,
         )
         t2 = pc()
         impedance_reference(lane.imp, lane.dt, e, e, e, e, f_task, f_l, z, xr, xrr)

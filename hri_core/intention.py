@@ -233,3 +233,90 @@ class Recorded:
         except (TypeError, ValueError) as exc:
             raise ConfigError(f"{p} has a non-numeric value ({exc})", key="recording") from exc
         return Recorded(t=t, x=x)
+
+
+def hesitant_reaches(
+    initial: tuple[float, ...],
+    target: tuple[float, ...],
+    start: float,
+    duration: float,
+    stops: int,
+    pause: float,
+) -> MinJerkSequence:
+    """A hesitant, stop-and-go reach: the way from ``initial`` to ``target`` in
+    ``stops + 1`` equal minimum-jerk legs of ``duration / (stops + 1)`` [s] each, with a
+    ``pause: [s]`` at rest between legs (start at ``start: [s]``)."""
+    if not (isinstance(stops, int) and 0 <= stops <= 20):
+        raise ConfigError(f"must be an integer in [0, 20], got {stops!r}", key="intention.stops")
+    if not (math.isfinite(pause) and pause >= 0):
+        raise ConfigError(f"must be >= 0 [s], got {pause!r}", key="intention.pause")
+    a = _vec("intention.initial", initial)
+    b = _vec("intention.target", target, a.size)
+    legs = stops + 1
+    leg = duration / legs
+    reaches = tuple(
+        Reach(tuple(float(v) for v in a + (b - a) * (j + 1) / legs), start + j * (leg + pause), leg)
+        for j in range(legs)
+    )
+    return MinJerkSequence(initial=tuple(float(v) for v in a), reaches=reaches)
+
+
+@dataclass(frozen=True)
+class Tremor:
+    """Physiological tremor added to any intention: x_Hd(t) + amplitude · sin(2π f t + φ)
+    per axis, ``frequency_hz`` 8-12 Hz for physiological tremor (e.g. Elble, "Tremor",
+    in Handbook of Clinical Neurology, 2011), ``amplitude`` small [m or rad]."""
+
+    base: IntentionSource
+    amplitude: tuple[float, ...]
+    frequency_hz: float
+    phase: float = 0.0
+
+    def __post_init__(self) -> None:
+        _vec("intention.tremor.amplitude", self.amplitude, self.base.n)
+        if not (math.isfinite(self.frequency_hz) and 0 < self.frequency_hz <= 50):
+            raise ConfigError(
+                f"must be in (0, 50] Hz, got {self.frequency_hz!r}",
+                key="intention.tremor.frequency_hz",
+            )
+
+    @property
+    def n(self) -> int:
+        return self.base.n
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        wave = np.sin(2 * math.pi * self.frequency_hz * t + self.phase)
+        return self.base.sample(t) + wave[:, None] * np.asarray(self.amplitude, float)
+
+
+@dataclass(frozen=True)
+class Resist:
+    """A human who resists for a while: from ``start: [s]`` for ``duration: [s]`` the
+    intention holds where it was at ``start`` (whatever the robot does), then rejoins the
+    base profile with a minimum-jerk blend of ``blend: [s]``. The lane also stiffens the
+    limb over the window (scenario ``intention.resist.stiffness_factor``)."""
+
+    base: IntentionSource
+    start: float
+    duration: float
+    blend: float = 0.3
+
+    def __post_init__(self) -> None:
+        for key, v in (("start", self.start), ("duration", self.duration)):
+            if not (math.isfinite(v) and v >= 0):
+                raise ConfigError(f"must be >= 0 [s], got {v!r}", key=f"intention.resist.{key}")
+        if not (math.isfinite(self.blend) and self.blend > 0):
+            raise ConfigError(f"must be > 0 [s], got {self.blend!r}", key="intention.resist.blend")
+
+    @property
+    def n(self) -> int:
+        return self.base.n
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        t = np.asarray(t, dtype=float)
+        out = self.base.sample(t)
+        held = self.base.sample(np.array([self.start]))[0]
+        end = self.start + self.duration
+        w = np.where(t < self.start, 0.0, 1.0 - min_jerk((t - end) / self.blend))
+        return out + w[:, None] * (held - out)

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
@@ -34,26 +34,73 @@ from .impedance import ImpedanceParams, impedance_reference
 from .limb import LimbParams, SensorParams, limb_force, sensor_step
 from .plants.base import Plant
 from .rbfnn import Estimator, RbfParams, estimator_step
-from .safety import SafetyParams, safety_step
-from .telemetry_layout import Layout
+from .safety import (
+    FLAG_BAD_FORCE,
+    FLAG_BAD_STATE,
+    FLAG_BAD_TARGET,
+    FLAG_DEAD_ZONE,
+    FLAG_FORCE_CAP,
+    FLAG_SIM_WARNING,
+    FLAG_SPEED_LIMIT,
+    FLAG_WORKSPACE,
+    SafetyParams,
+    safety_step,
+)
+from .telemetry_layout import (
+    F_E_HOLD,
+    F_F,
+    F_F_LIMB,
+    F_F_MEAS,
+    F_FLAGS,
+    F_Q,
+    F_QD,
+    F_SIM_WARNINGS,
+    F_T,
+    F_TAU,
+    F_THETA,
+    F_U,
+    F_W_NORM,
+    F_X,
+    F_X_D,
+    F_X_HAT,
+    F_X_HD,
+    F_XD,
+    F_XD_D,
+    F_XDD,
+    F_XDD_D,
+    F_Z,
+    Layout,
+)
 
-RestPolicy = Literal["fixed", "intent"]
+# Rest policies (the rest position x_d of the target impedance (7)): the code of each,
+# as the kernel knows it. "fixed": x_d = x(0). "intent": the paper's x_d from x̂_Hd
+# (11)-(18). "intent_robust": the same network, its rate fed through a passive rest point
+# with a leash and anti-windup (docs/robust_intent.md).
+REST_POLICIES = {"fixed": 0, "intent": 1, "intent_robust": 2}
+RestPolicy = Literal["fixed", "intent", "intent_robust"]
+R_FIXED, R_INTENT, R_ROBUST = (REST_POLICIES[k] for k in ("fixed", "intent", "intent_robust"))
 
 # Indices into the float64 configuration vector handed to the kernel.
 C_DT, C_CAP, C_KLP, C_REST, C_CTRL, C_ALPHA, C_DEAD, C_DERIV, C_OMEGA, C_NORMB = range(10)
 C_KZ, C_LAM, C_KQ, C_DQ, C_RATE, C_MAXF, C_HAS_WS, C_HOLD_L, C_VMAX = range(10, 19)
-N_CFG = 19
+C_DELAY_N, C_RHO, C_KAPPA, C_MH, C_DRIFT, C_LEASH, C_WS_MARGIN = range(19, 26)
+C_OSC_ON, C_OSC_HP, C_OSC_T, C_OSC_DOWN, C_OSC_UP, C_OSC_VF = range(26, 32)
+N_CFG = 32
 # Indices into the per-lane integer state.
 I_WARN = 0  # MuJoCo warnings counted so far
 I_KPREV = 1  # telemetry row of the previous step (-1: none)
-RECOVER_FLAGS = (1 << 10) | (1 << 11)  # sim warning, bad plant state
+I_FBUF = 2  # next slot of the delay line
+N_ISTATE = 3
+RECOVER_FLAGS = FLAG_SIM_WARNING | FLAG_BAD_STATE
 
 # Every per-lane array the kernel touches, in one StructRef (one cheap argument instead
-# of forty: the call overhead dominated the step otherwise).
+# of forty: the call overhead dominated the step otherwise). Lane.__init__ fills them by
+# these names and checks that it names every one.
 LANE_FIELDS = (
-    "rows",
-    "cfg",  # telemetry (T, width); configuration vector (N_CFG,)
-    "q",
+    "rows",  # telemetry (T, width)
+    "cols",  # (len(FIELDS) + 1,) int64 column offsets (telemetry_layout.Layout.offsets)
+    "cfg",  # configuration vector (N_CFG,)
+    "q",  # plant views ...
     "qd",
     "x",
     "e_hold",
@@ -62,32 +109,35 @@ LANE_FIELDS = (
     "xdd",
     "M",
     "nle",
-    "warn",  # plant views
-    "limb_gains",
-    "bias",
-    "workspace",  # limb (3, nh), sensor bias (nh,), box (2, nh)
-    "imp",
-    "K",
-    "P",  # impedance gains (6, nt), controller K (nt,), adaptive params (16,)
-    "lims",
-    "saf",
-    "q_home",  # safety (4, nq), (5,), posture (nq,)
-    "centers",
+    "warn",
+    "limb_gains",  # limb (3, nh): M_H, C_H(t), G_H(t)
+    "bias",  # sensor bias (nh,)
+    "workspace",  # box (2, nh)
+    "imp",  # impedance gains (6, nt)
+    "K",  # controller K (nt,)
+    "P",  # adaptive params (16,)
+    "lims",  # safety (4, nq)
+    "saf",  # safety scalars (5,)
+    "q_home",  # posture (nq,)
+    "centers",  # RBF network ...
     "inv_w2",
     "inv_scale",
-    "offset",  # RBF network
+    "offset",
     "W",
     "ref",
-    "f_sens",
+    "assist_mass",  # (nh,) virtual mass of the passive rest point
+    "f_sens",  # state ...
     "f_l",
     "theta",
     "tau",
     "last_target",
     "istate",
-    "f_true",  # state
-    "aw",  # (1,) anti-windup share of the estimator update
-    "S",
-    "r",  # scratch
+    "f_true",  # (nh,) limb force applied to the hand this step
+    "fbuf",  # (D + 1, nh) delay line of the undelayed limb force
+    "aw",  # (2,) anti-windup share of the estimator update; oscillation-guard gain
+    "osc",  # (5, nh) oscillation guard: high-pass states, last ẋ, band and total power
+    "S",  # scratch ...
+    "r",
 )
 
 
@@ -138,6 +188,46 @@ class HoldParams:
 
 
 @dataclass(frozen=True)
+class AssistParams:
+    """The robust intention policy's own parameters (rest policy ``intent_robust``;
+    docs/robust_intent.md).
+
+    - ``mass_ratio: [-]`` virtual mass of the passive rest point, M_a = ratio × M_d per
+      axis; ≥ 1 keeps the rendered admittance passive (the theory note).
+    - ``leash: [m or rad]`` the rest point stays within this distance of the handle
+      (None: no leash); adaptation stops while it pulls on the leash (anti-windup).
+    - ``workspace_margin: [m or rad]`` with a workspace box, the rest point stays within
+      the box grown by this margin.
+    - oscillation guard: ``oscillation_threshold: [-]`` ratio of the handle's velocity
+      power above ``oscillation_band_hz: [Hz]`` (2nd-order high-pass; voluntary motion
+      lies below ~2 Hz) to its whole power, averaged over ``oscillation_window: [s]``;
+      above it the assist gain falls with time constant ``gain_fall_time: [s]``; it recovers at rate
+      1/``gain_recovery_time: [s]``. ``velocity_floor: [m/s or rad/s]`` keeps the share
+      near 0 at rest. A threshold of 0 switches the guard off.
+    """
+
+    mass_ratio: float = 1.0
+    leash: float | None = None
+    workspace_margin: float = 0.02
+    oscillation_threshold: float = 0.2
+    oscillation_band_hz: float = 2.5
+    oscillation_window: float = 0.15
+    gain_fall_time: float = 0.05
+    gain_recovery_time: float = 1.0
+    velocity_floor: float = 0.01
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.mass_ratio) and self.mass_ratio > 0):
+            raise ConfigError(f"must be > 0, got {self.mass_ratio!r}", key="assist.mass_ratio")
+        if self.leash is not None and not (math.isfinite(self.leash) and self.leash > 0):
+            raise ConfigError(f"must be > 0, got {self.leash!r}", key="assist.leash")
+        if not (math.isfinite(self.workspace_margin) and self.workspace_margin >= 0):
+            raise ConfigError(
+                f"must be >= 0, got {self.workspace_margin!r}", key="assist.workspace_margin"
+            )
+
+
+@dataclass(frozen=True)
 class LaneConfig:
     """Everything that defines one lane. Immutable and validated when built."""
 
@@ -149,14 +239,29 @@ class LaneConfig:
     sensor: SensorParams = field(default_factory=SensorParams)
     safety: SafetyParams = field(default_factory=SafetyParams)
     hold: HoldParams = field(default_factory=HoldParams)
+    assist: AssistParams = field(default_factory=AssistParams)
 
     def __post_init__(self) -> None:
-        if self.rest not in ("fixed", "intent"):
-            raise ConfigError(f"'fixed' or 'intent', got {self.rest!r}", key="rest")
+        if self.rest not in REST_POLICIES:
+            raise ConfigError(f"one of {sorted(REST_POLICIES)}, got {self.rest!r}", key="rest")
         if self.impedance.n != self.limb.n:
             raise ConfigError(
                 f"impedance has {self.impedance.n} axes but the limb {self.limb.n}", key="impedance"
             )
+
+
+@kernel
+def _put(row: np.ndarray, cols: np.ndarray, field: int, values: np.ndarray) -> None:
+    """Write ``values`` into ``field`` (an F_* index) of a telemetry row."""
+    a = cols[field]
+    for j in range(cols[field + 1] - a):
+        row[a + j] = values[j]
+
+
+@kernel
+def _put_nan(row: np.ndarray, cols: np.ndarray, field: int) -> None:
+    for j in range(cols[field], cols[field + 1]):
+        row[j] = np.nan
 
 
 @kernel
@@ -168,13 +273,13 @@ def lane_kernel(
     noise: np.ndarray,  # (nh,) sensor noise sample
 ) -> int:
     """One lane step (all but the simulator step, which the caller does next)."""
-    rows, cfg, q, qd, x, e_hold = B.rows, B.cfg, B.q, B.qd, B.x, B.e_hold
+    rows, cols, cfg, q, qd, x, e_hold = B.rows, B.cols, B.cfg, B.q, B.qd, B.x, B.e_hold
     J, Jdot, xdd_prev, M, nle, warn = B.J, B.Jdot, B.xdd, B.M, B.nle, B.warn
     limb_gains, bias, workspace, imp, K, P = B.limb_gains, B.bias, B.workspace, B.imp, B.K, B.P
     lims, saf, q_home = B.lims, B.saf, B.q_home
     centers, inv_w2, inv_scale, offset = B.centers, B.inv_w2, B.inv_scale, B.offset
     W, ref, f_sens, f_l, theta, tau = B.W, B.ref, B.f_sens, B.f_l, B.theta, B.tau
-    aw = B.aw
+    aw, fbuf, assist_mass, osc = B.aw, B.fbuf, B.assist_mass, B.osc
     last_target, istate, f_true, scratch_S, scratch_r = (
         B.last_target,
         B.istate,
@@ -187,6 +292,8 @@ def lane_kernel(
     nh = x.shape[0]
     nt = J.shape[0]
     dt = cfg[C_DT]
+    m_hand = cfg[C_MH]
+    rest = int(cfg[C_REST])
     flags = 0
     # -- simulator health: a warning raised by the previous step ------------------------
     total = 0
@@ -194,9 +301,14 @@ def lane_kernel(
         total += warn[i]
     if total != istate[I_WARN]:
         istate[I_WARN] = total
-        flags |= 1 << 10
+        flags |= FLAG_SIM_WARNING
     if k_prev >= 0:
-        rows[k_prev, 1 + 3 * nh : 1 + 4 * nh] = xdd_prev[:nh]
+        # the previous step's acceleration is known now: its row gets ẍ and the exact
+        # interaction force at the sensor, f = f_limb - M_H ẍ (the hand is rigid)
+        prow = rows[k_prev]
+        for i in range(nh):
+            prow[cols[F_XDD] + i] = xdd_prev[i]
+            prow[cols[F_F] + i] = prow[cols[F_F_LIMB] + i] - m_hand * xdd_prev[i]
     # -- plant state: held coordinates scaled to length units (HoldParams.length_scale) ----
     L = cfg[C_HOLD_L]
     J = J.copy()  # the plant's buffers stay as the plant wrote them
@@ -219,10 +331,10 @@ def lane_kernel(
         for i in range(tau.shape[0]):
             tau[i] = 0.0
         rows[k, :] = np.nan
-        rows[k, 0] = t
-        rows[k, rows.shape[1] - 2] = flags | (1 << 11)
-        rows[k, rows.shape[1] - 1] = total
-        return flags | (1 << 11)
+        rows[k, cols[F_T]] = t
+        rows[k, cols[F_FLAGS]] = flags | FLAG_BAD_STATE
+        rows[k, cols[F_SIM_WARNINGS]] = total
+        return flags | FLAG_BAD_STATE
     # -- human's target: sanitised --------------------------------------------------------
     target = np.empty(nh)
     good = True
@@ -232,41 +344,116 @@ def lane_kernel(
     for i in range(nh):
         target[i] = x_Hd_in[i] if good else last_target[i]
     if not good:
-        flags |= 1 << 4
+        flags |= FLAG_BAD_TARGET
     if cfg[C_HAS_WS] > 0.0:
         for i in range(nh):
             if target[i] < workspace[0, i]:
                 target[i] = workspace[0, i]
-                flags |= 1 << 5
+                flags |= FLAG_WORKSPACE
             elif target[i] > workspace[1, i]:
                 target[i] = workspace[1, i]
-                flags |= 1 << 5
+                flags |= FLAG_WORKSPACE
     last_target[:] = target
-    # -- human limb (8)/(9) and force sensor ------------------------------------------------
-    if limb_force(limb_gains, target, x, xd_task[:nh], xdd_prev, cfg[C_CAP], f_true):
-        flags |= 1 << 6
+    # -- human limb (8)/(9): effort-dependent stiffness, response delay, force cap ------------
+    gains = limb_gains.copy()
+    kappa = cfg[C_KAPPA]
+    if kappa > 0.0:  # co-contraction: G_H = G_0 s(t) + κ|f_limb|, C_H in proportion
+        for i in range(nh):
+            g0 = limb_gains[2, i]
+            if g0 > 0.0:
+                scale = 1.0 + kappa * abs(f_true[i]) / g0
+                gains[1, i] *= scale
+                gains[2, i] *= scale
+    for i in range(nh):
+        gains[0, i] = 0.0  # the hand's mass is simulated by the plant (LimbParams)
+    f0 = np.empty(nh)
+    limb_force(gains, target, x, xd_task[:nh], xdd_prev, math.inf, f0)
+    n_delay = int(cfg[C_DELAY_N])
+    if n_delay > 0:
+        slot = istate[I_FBUF]
+        size = fbuf.shape[0]  # n_delay + 1
+        fbuf[slot, :] = f0
+        old = (slot + 1) % size  # written n_delay steps ago (zeros before that)
+        rho = cfg[C_RHO]
+        for i in range(nh):
+            f0[i] = (1.0 - rho) * f0[i] + rho * fbuf[old, i]
+        istate[I_FBUF] = old
+    norm2 = 0.0
+    for i in range(nh):
+        norm2 += f0[i] * f0[i]
+    cap = cfg[C_CAP]
+    scale = 1.0
+    if math.sqrt(norm2) > cap:
+        scale = cap / math.sqrt(norm2)
+        flags |= FLAG_FORCE_CAP
+    for i in range(nh):
+        f_true[i] = f0[i] * scale
+    # -- force sensor: interaction force f_limb - M_H ẍ (ẍ of the last step), bias, drift,
+    #    noise, low-pass -------------------------------------------------------------------
     f_seen = np.zeros(nt)  # force on task coordinates as the controller sees it
+    f_int = np.empty(nh)
+    b_now = np.empty(nh)  # bias at time t
+    drift = cfg[C_DRIFT] * t
     norm2 = 0.0
     sane = True
     for i in range(nh):
-        v = f_true[i] + bias[i] + noise[i]
+        f_int[i] = f_true[i] - m_hand * xdd_prev[i]
+        v = f_int[i] + bias[i] + drift + noise[i]
+        b_now[i] = bias[i] + drift
         if not math.isfinite(v):
             sane = False
         norm2 += v * v
     if not sane or math.sqrt(norm2) > cfg[C_MAXF]:
-        flags |= 1 << 3
+        flags |= FLAG_BAD_FORCE
     else:
-        sensor_step(f_true, bias, noise, cfg[C_KLP], f_sens)
+        sensor_step(f_int, b_now, noise, cfg[C_KLP], f_sens)
         for i in range(nh):
             f_seen[i] = f_sens[i]
     # -- rest policy: fixed x_d, or x_d from the estimator (12)-(18) ----------------------
-    if cfg[C_REST] == 1.0:
+    if rest != R_FIXED:
         # anti-windup: while the reference speed is bounded the robot cannot follow x̂_Hd
         # at the rate the force asks for, so Ŵ integrates only the share it can follow
         # (aw[0] = v_max/‖ẋ_r‖ of the previous step; 1 when unbounded)
         alpha = cfg[C_ALPHA] * aw[0]
-        if (flags & (1 << 3)) != 0:
+        if (flags & FLAG_BAD_FORCE) != 0:
             alpha = 0.0  # bad force: no adaptation
+        leash = cfg[C_LEASH]
+        if rest == R_ROBUST:
+            # conditional integration: no adaptation while the rest point sits on its
+            # leash or on the workspace margin and the force pushes it further out
+            for i in range(nh):
+                out = ref[0, i] - x[i]
+                push = f_seen[i]
+                if leash > 0.0 and abs(out) >= leash * 0.999 and out * push > 0.0:
+                    alpha = 0.0
+                if cfg[C_HAS_WS] > 0.0:
+                    lo = workspace[0, i] - cfg[C_WS_MARGIN]
+                    hi = workspace[1, i] + cfg[C_WS_MARGIN]
+                    if (ref[0, i] <= lo and push < 0.0) or (ref[0, i] >= hi and push > 0.0):
+                        alpha = 0.0
+        if rest == R_ROBUST and cfg[C_OSC_ON] > 0.0:
+            # oscillation guard (after Dimeas & Aspragathos 2016): the share of the
+            # handle's velocity power above the voluntary band (2nd-order high-pass at
+            # C_OSC_HP rad/s); above C_OSC_ON the assist gain falls fast, else it recovers
+            # slowly. With gain 0 the lane is the fixed-rest impedance (stable).
+            kh = 1.0 / (1.0 + cfg[C_OSC_HP] * dt)
+            kp = dt / cfg[C_OSC_T]
+            ratio = 0.0
+            for i in range(nh):
+                v = xd_task[i]
+                h1 = kh * (osc[0, i] + v - osc[2, i])
+                h2 = kh * (osc[1, i] + h1 - osc[0, i])
+                osc[0, i] = h1
+                osc[1, i] = h2
+                osc[2, i] = v
+                osc[3, i] += kp * (h2 * h2 - osc[3, i])
+                osc[4, i] += kp * (v * v - osc[4, i])
+                ratio = max(ratio, osc[3, i] / (osc[4, i] + cfg[C_OSC_VF] ** 2))
+            if ratio > cfg[C_OSC_ON]:
+                aw[1] -= dt / cfg[C_OSC_DOWN] * aw[1]
+            else:
+                aw[1] = min(1.0, aw[1] + dt / cfg[C_OSC_UP])
+            alpha *= aw[1]
         paused = estimator_step(
             W,
             centers,
@@ -285,9 +472,28 @@ def lane_kernel(
             scratch_S,
             scratch_r,
             ref,
+            assist_mass,
         )
         if paused > 0:
-            flags |= 1 << 9
+            flags |= FLAG_DEAD_ZONE
+        if rest == R_ROBUST:  # the leash and the workspace margin bound the rest point
+            for i in range(nh):
+                lo = -math.inf
+                hi = math.inf
+                if leash > 0.0:
+                    lo = x[i] - leash
+                    hi = x[i] + leash
+                if cfg[C_HAS_WS] > 0.0:
+                    lo = max(lo, workspace[0, i] - cfg[C_WS_MARGIN])
+                    hi = min(hi, workspace[1, i] + cfg[C_WS_MARGIN])
+                if ref[0, i] < lo:
+                    ref[0, i] = lo
+                    ref[1, i] = max(ref[1, i], 0.0)
+                    ref[2, i] = 0.0
+                elif ref[0, i] > hi:
+                    ref[0, i] = hi
+                    ref[1, i] = min(ref[1, i], 0.0)
+                    ref[2, i] = 0.0
     # -- impedance reference (19)-(27) on all task coordinates ----------------------------
     e = np.empty(nt)
     e_dot = np.empty(nt)
@@ -320,7 +526,7 @@ def lane_kernel(
                 xr_dot[i] *= scale
                 xr_ddot[i] *= scale
                 z[i] = xd_task[i] - xr_dot[i]  # (27) with the bounded reference
-            flags |= 1 << 13
+            flags |= FLAG_SPEED_LIMIT
     # -- inner loop ---------------------------------------------------------------------------
     u = np.zeros(nt)
     phi = np.zeros(4)
@@ -348,56 +554,38 @@ def lane_kernel(
         )
     # -- safety layer ---------------------------------------------------------------------------
     flags |= safety_step(tau_cmd, q, qd, lims[0], lims[1], lims[2], lims[3], cfg[C_RATE], saf, tau)
-    # -- telemetry row (layout: telemetry_layout.Layout) --------------------------------------
+    # -- telemetry row, written field by field from the layout (telemetry_layout.FIELDS) --------
     row = rows[k]
-    c = 0
-    row[c] = t
-    c += 1
-    row[c : c + nh] = target
-    c += nh
-    row[c : c + nh] = x
-    c += nh
-    row[c : c + nh] = xd_task[:nh]
-    c += nh
-    row[c : c + nh] = np.nan  # xdd: filled by the next step
-    c += nh
-    if cfg[C_REST] == 1.0:
-        row[c : c + nh] = ref[3]
+    row[cols[F_T]] = t
+    _put(row, cols, F_X_HD, target)
+    _put(row, cols, F_X, x)
+    _put(row, cols, F_XD, xd_task)
+    _put_nan(row, cols, F_XDD)  # filled by the next step
+    if rest != R_FIXED:
+        _put(row, cols, F_X_HAT, ref[3])
     else:
-        row[c : c + nh] = np.nan
-    c += nh
-    row[c : c + nh] = ref[0]
-    c += nh
-    row[c : c + nh] = ref[1]
-    c += nh
-    row[c : c + nh] = ref[2]
-    c += nh
-    row[c : c + nh] = f_true
-    c += nh
-    row[c : c + nh] = f_seen[:nh]
-    c += nh
-    row[c : c + nt] = u
-    c += nt
-    row[c : c + tau.shape[0]] = tau
-    c += tau.shape[0]
-    row[c : c + q.shape[0]] = q
-    c += q.shape[0]
-    row[c : c + q.shape[0]] = qd
-    c += q.shape[0]
-    row[c : c + 4] = theta
-    c += 4
-    row[c : c + nt] = z
-    c += nt
-    row[c : c + nt - nh] = e_hold  # [rad], unscaled
-    c += nt - nh
+        _put_nan(row, cols, F_X_HAT)
+    _put(row, cols, F_X_D, ref[0])
+    _put(row, cols, F_XD_D, ref[1])
+    _put(row, cols, F_XDD_D, ref[2])
+    _put(row, cols, F_F, f_int)  # made exact by the next step (f_limb - M_H ẍ)
+    _put(row, cols, F_F_MEAS, f_seen)
+    _put(row, cols, F_F_LIMB, f_true)
+    _put(row, cols, F_U, u)
+    _put(row, cols, F_TAU, tau)
+    _put(row, cols, F_Q, q)
+    _put(row, cols, F_QD, qd)
+    _put(row, cols, F_THETA, theta)
+    _put(row, cols, F_Z, z)
+    _put(row, cols, F_E_HOLD, e_hold)  # [rad], unscaled
+    a = cols[F_W_NORM]
     for i in range(nh):
-        s = 0.0
+        s2 = 0.0
         for j in range(W.shape[1]):
-            s += W[i, j] * W[i, j]
-        row[c + i] = math.sqrt(s)
-    c += nh
-    row[c] = flags
-    row[c + 1] = total
+            s2 += W[i, j] * W[i, j]
+        row[a + i] = math.sqrt(s2)
+    row[cols[F_FLAGS]] = flags
+    row[cols[F_SIM_WARNINGS]] = total
     return flags
 
 
@@ -452,12 +640,25 @@ class Lane:
             self.theta0 = np.zeros(4)
         self.model_based = isinstance(ctrl, ModelBasedParams)
         est_params = config.estimator
+        if config.rest == "intent_robust":  # the passive rest point (AssistParams)
+            est_params = replace(est_params, derivative="passive")
         self.estimator = Estimator(est_params, nh, self.dt)
+        self.estimator.assist_mass[:] = config.assist.mass_ratio * np.asarray(
+            config.impedance.M_d, float
+        )
+        hand = config.limb.hand_mass
+        plant_hand = float(getattr(plant, "hand_mass", 0.0))
+        if abs(hand - plant_hand) > 1e-12 * max(1.0, hand):
+            raise ConfigError(
+                f"the limb's hand mass {hand:g} differs from the plant's {plant_hand:g}: build "
+                "the plant with it (Scenario.make_plant)",
+                key="limb.M_H",
+            )
         cfg = np.zeros(N_CFG)
         cfg[C_DT] = self.dt
         cfg[C_CAP] = config.limb.force_cap
         cfg[C_KLP] = config.sensor.filter_coefficient(self.dt)
-        cfg[C_REST] = 1.0 if config.rest == "intent" else 0.0
+        cfg[C_REST] = REST_POLICIES[config.rest]
         cfg[C_CTRL] = 1.0 if self.model_based else 0.0
         cfg[C_ALPHA] = self.estimator.alpha_signed
         cfg[C_DEAD] = est_params.dead_zone
@@ -472,6 +673,23 @@ class Lane:
         cfg[C_MAXF] = saf.max_sensor_force
         cfg[C_HOLD_L] = config.hold.length_scale
         cfg[C_VMAX] = saf.max_speed if saf.max_speed is not None else -1.0
+        limb = config.limb
+        n_delay = limb.delay_steps(self.dt)
+        cfg[C_DELAY_N] = n_delay
+        cfg[C_RHO] = limb.delayed_fraction
+        cfg[C_KAPPA] = limb.effort_stiffness
+        cfg[C_MH] = hand
+        cfg[C_DRIFT] = config.sensor.drift_rate
+        cfg[C_LEASH] = config.assist.leash if config.assist.leash is not None else -1.0
+        cfg[C_WS_MARGIN] = config.assist.workspace_margin
+        a = config.assist
+        cfg[C_OSC_ON] = a.oscillation_threshold
+        cfg[C_OSC_HP] = 2.0 * math.pi * a.oscillation_band_hz
+        cfg[C_OSC_T] = a.oscillation_window
+        cfg[C_OSC_DOWN] = a.gain_fall_time
+        cfg[C_OSC_UP] = a.gain_recovery_time
+        cfg[C_OSC_VF] = a.velocity_floor
+        self.fbuf = np.zeros((n_delay + 1, nh))
         self.workspace = np.zeros((2, nh))
         if saf.workspace_min is not None and saf.workspace_max is not None:
             if len(saf.workspace_min) != nh:
@@ -514,8 +732,9 @@ class Lane:
         self.theta = self.theta0.copy()
         self.tau = np.zeros(nq)
         self.last_target = np.zeros(nh)
-        self.istate = np.zeros(2, dtype=np.int64)  # I_WARN, I_KPREV
-        self.aw = np.ones(1)
+        self.istate = np.zeros(N_ISTATE, dtype=np.int64)  # I_WARN, I_KPREV, I_FBUF
+        self.aw = np.ones(2)
+        self.osc = np.zeros((5, nh))
         self.f_true = np.zeros(nh)
         self._S = np.zeros(est_params.p)
         self._r = np.zeros(3)
@@ -530,8 +749,10 @@ class Lane:
             raise PlantError(
                 f"{info.name}: kinematics() must return the same preallocated buffers at every call"
             )
+        self.cols = self.layout.offsets()
         arrays = {
             "rows": self.rows,
+            "cols": self.cols,
             "cfg": self.cfg,
             "q": plant.q,
             "qd": plant.qd,
@@ -558,6 +779,7 @@ class Lane:
             "offset": est.offset,
             "W": est.W,
             "ref": est.ref,
+            "assist_mass": est.assist_mass,
             "f_sens": self.f_sens,
             "f_l": self.f_l,
             "theta": self.theta,
@@ -565,10 +787,16 @@ class Lane:
             "last_target": self.last_target,
             "istate": self.istate,
             "f_true": self.f_true,
+            "fbuf": self.fbuf,
             "aw": self.aw,
+            "osc": self.osc,
             "S": self._S,
             "r": self._r,
         }
+        if set(arrays) != set(LANE_FIELDS):
+            raise PlantError(
+                f"lane buffers out of step with LANE_FIELDS: {set(arrays) ^ set(LANE_FIELDS)}"
+            )
         for name, arr in arrays.items():
             if not (isinstance(arr, np.ndarray) and arr.flags.c_contiguous):
                 raise PlantError(f"{info.name}: buffer {name!r} must be a C-contiguous array")
@@ -594,7 +822,11 @@ class Lane:
         self.last_target[:] = x0 if x_Hd0 is None else x_Hd0
         self.istate[I_WARN] = int(self.plant.warning_counts.sum())
         self.istate[I_KPREV] = -1
-        self.aw[0] = 1.0
+        self.istate[I_FBUF] = 0
+        self.fbuf[:] = 0.0
+        self.f_true[:] = 0.0
+        self.aw[:] = 1.0
+        self.osc[:] = 0.0
         self.x0 = x0
 
     def _next_noise(self) -> np.ndarray:
@@ -672,5 +904,7 @@ class Lane:
         k_prev = int(self.istate[I_KPREV])
         if k_prev >= 0:
             nh = self.layout.nh
-            sl = self.layout.slices()["xdd"]
-            self.rows[k_prev, sl] = self.plant.handle_acceleration()[:nh]
+            sl = self.layout.slices()
+            xdd = self.plant.handle_acceleration()[:nh]
+            self.rows[k_prev, sl["xdd"]] = xdd
+            self.rows[k_prev, sl["f"]] = self.rows[k_prev, sl["f_limb"]] - self.cfg[C_MH] * xdd

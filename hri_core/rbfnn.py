@@ -52,8 +52,8 @@ import numpy as np
 from ._jit import kernel
 from .errors import ConfigError
 
-DERIVATIVES = {"complementary": 0, "filter": 1, "difference": 2}
-DerivativeName = Literal["complementary", "filter", "difference"]
+DERIVATIVES = {"complementary": 0, "filter": 1, "difference": 2, "passive": 3}
+DerivativeName = Literal["complementary", "filter", "difference", "passive"]
 
 
 @dataclass(frozen=True)
@@ -206,6 +206,7 @@ def estimator_step(
     S: np.ndarray,  # (p,) scratch
     r: np.ndarray,  # (3,) scratch
     ref: np.ndarray,  # (4, n) state: rows x_d, ẋ_d, ẍ_d, x̂_Hd (in/out)
+    assist_mass: np.ndarray,  # (n,) [kg or kg·m²] virtual mass of the "passive" rest point
 ) -> int:
     """One estimator step for every axis: x̂_Hd (12), Ŵ update (17)/(18) with the derived
     sign, and the rest trajectory x_d, ẋ_d, ẍ_d. Returns the number of axes whose
@@ -237,6 +238,16 @@ def estimator_step(
             ref[0, i] += dt * v
             ref[1, i] = v
             ref[2, i] = (v - xd_prev) / dt  # recorded; not fed forward (module doc, 4)
+        elif derivative == 3:  # passive rest point (module doc, point 6)
+            # M_a v̇ = f - v/β with β = α SᵀS ≥ 0: the rest point is a virtual mass M_a
+            # on a damper 1/β pushed by the force; implicit Euler of the damper (stable
+            # for every β, v = 0 when β = 0). Its Ŵ̇ᵀS = β f is the paper's rate.
+            beta = max(alpha_signed * ss, 0.0) if adapt else 0.0
+            bm = beta * assist_mass[i]
+            v = (bm * xd_prev + dt * beta * f[i]) / (bm + dt)
+            ref[0, i] += dt * v
+            ref[1, i] = v
+            ref[2, i] = (v - xd_prev) / dt  # fed forward: the series element's ẍ_d
         elif derivative == 1:  # 2nd-order critically damped filter of x̂_Hd
             a = omega_c * omega_c * (xhat - ref[0, i]) - 2.0 * omega_c * ref[1, i]
             ref[1, i] += dt * a
@@ -271,6 +282,9 @@ class Estimator:
         self.derivative = DERIVATIVES[params.derivative]
         self.W = np.zeros((n, params.p))
         self.ref = np.zeros((4, n))
+        # [kg or kg·m²] virtual mass of the passive rest point (derivative "passive");
+        # the lane sets it from its target impedance (LaneConfig)
+        self.assist_mass = np.zeros(n)
         self._S = np.zeros(params.p)
         self._r = np.zeros(3)
 
@@ -334,5 +348,6 @@ class Estimator:
             self._S,
             self._r,
             self.ref,
+            self.assist_mass,
         )
         return self.ref

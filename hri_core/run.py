@@ -8,6 +8,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from .errors import ConfigError
 from .lane import Lane
 from .scenario import Scenario
 from .telemetry import LaneTelemetry, RunResult
@@ -15,14 +16,25 @@ from .telemetry import LaneTelemetry, RunResult
 Progress = Callable[[float, float, float], None]  # (sim time, duration, wall time) [s]
 
 
-def build_lanes(sc: Scenario, steps: int) -> dict[str, Lane]:
+def build_lanes(sc: Scenario, steps: int, names: list[str] | None = None) -> dict[str, Lane]:
+    """The scenario's lanes (``names``: a subset, in that order), each on its own plant,
+    at rest at the start posture."""
+    configs = sc.build_lane_configs()
+    if names is not None:
+        unknown = [n for n in names if n not in configs]
+        if unknown:
+            raise ConfigError(
+                f"no lane {unknown[0]!r} in scenario {sc.name}; it has {', '.join(configs)}",
+                key="lanes",
+            )
+        configs = {n: configs[n] for n in names}
     lanes: dict[str, Lane] = {}
     q0 = np.asarray(sc.spec.plant.q0, float) if sc.spec.plant.q0 is not None else None
-    for rest, cfg in sc.build_lane_configs().items():
+    for name, cfg in configs.items():
         plant = sc.make_plant()
-        lane = Lane(rest, cfg, plant, capacity=steps)
+        lane = Lane(name, cfg, plant, capacity=steps)
         lane.reset(q0)
-        lanes[rest] = lane
+        lanes[name] = lane
     return lanes
 
 
@@ -31,18 +43,22 @@ def axis_names(n: int) -> tuple[str, ...]:
 
 
 def run_scenario(
-    sc: Scenario, duration: float | None = None, progress: Progress | None = None
+    sc: Scenario,
+    duration: float | None = None,
+    progress: Progress | None = None,
+    lanes: list[str] | None = None,
 ) -> RunResult:
-    """Step both lanes for ``duration: [s]`` (default: the scenario's)."""
+    """Step the scenario's lanes (or the named subset ``lanes``) together for
+    ``duration: [s]`` (default: the scenario's), all fed the same x_Hd(t)."""
     T = sc.duration if duration is None else duration
     steps = max(1, round(T / sc.dt))
-    lanes = build_lanes(sc, steps)
-    x0 = tuple(float(v) for v in next(iter(lanes.values())).x0)
+    built = build_lanes(sc, steps, lanes)
+    x0 = tuple(float(v) for v in next(iter(built.values())).x0)
     t = np.arange(steps) * sc.dt
     x_Hd = np.ascontiguousarray(sc.intention(x0).sample(t))
-    for lane in lanes.values():
+    for lane in built.values():
         lane.last_target[:] = x_Hd[0]
-    lane_list = list(lanes.values())
+    lane_list = list(built.values())
     for lane in lane_list:  # the first step compiles the kernels (once per install): untimed
         lane.step(t[0], x_Hd[0], 0)
     wall0 = time.perf_counter()
@@ -70,7 +86,7 @@ def run_scenario(
             info=info,
             axis_names=axis_names(info.n_human),
         )
-        for name, lane in lanes.items()
+        for name, lane in built.items()
     }
     meta = {
         "plant": info.name,

@@ -28,9 +28,12 @@ from .intention import (
     MinJerkSequence,
     Reach,
     Recorded,
+    Resist,
     Sinusoid,
+    Tremor,
+    hesitant_reaches,
 )
-from .lane import HoldParams, LaneConfig
+from .lane import AssistParams, HoldParams, LaneConfig
 from .limb import GainSchedule, LimbParams, SensorParams
 from .rbfnn import RbfParams
 from .safety import SafetyParams
@@ -73,8 +76,21 @@ class ReachSection(_Strict):
     duration: Positive  # [s]
 
 
+class TremorSection(_Strict):
+    amplitude: list[NonNeg]  # [m or rad] per axis
+    frequency_hz: Annotated[float, Field(gt=0, le=50, allow_inf_nan=False)] = 10.0
+    phase: FiniteFloat = 0.0  # [rad]
+
+
+class ResistSection(_Strict):
+    start: NonNeg  # [s]
+    duration: NonNeg  # [s]
+    blend: Positive = 0.3  # [s]
+    stiffness_factor: Positive = 2.0  # [-] the limb stiffens while it resists
+
+
 class IntentionSection(_Strict):
-    kind: Literal["min_jerk", "sinusoid", "figure8", "recorded", "hold"] = "min_jerk"
+    kind: Literal["min_jerk", "sinusoid", "figure8", "recorded", "hold", "hesitant"] = "min_jerk"
     initial: list[FiniteFloat] | None = None  # default: the handle's start position
     reaches: list[ReachSection] = []
     relative: bool = False  # targets/centers relative to the handle's start position
@@ -86,6 +102,14 @@ class IntentionSection(_Strict):
     axes: tuple[int, int] = (1, 2)
     ramp: NonNeg = 1.0  # [s]
     file: str | None = None  # recorded CSV (relative to the scenario file)
+    # hesitant: one reach to `target` from `start` over `duration`, in stops + 1 legs
+    target: list[FiniteFloat] | None = None
+    start: NonNeg = 1.0  # [s]
+    duration: Positive = 2.0  # [s]
+    stops: Annotated[int, Field(ge=0, le=20)] = 2
+    pause: NonNeg = 0.4  # [s]
+    tremor: TremorSection | None = None  # added to any kind
+    resist: ResistSection | None = None  # a window in which the human holds and resists
 
 
 class ScheduleSection(_Strict):
@@ -100,13 +124,54 @@ class LimbSection(_Strict):
     force_cap: Positive = 140.0
     stiffness_schedule: ScheduleSection = ScheduleSection()
     damping_schedule: ScheduleSection = ScheduleSection()
+    delay: Annotated[float, Field(ge=0, le=0.25, allow_inf_nan=False)] = 0.0  # [s]
+    delayed_fraction: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)] = 1.0
+    effort_stiffness: NonNeg = 0.0  # [1/m] or [1/rad]
 
 
 class SensorSection(_Strict):
-    noise_std: NonNeg = 0.0
+    preset: Literal["ideal", "ft_sensor", "franka_estimate"] = "ideal"
+    noise_std: NonNeg | None = None  # [N] (None: the preset's)
     bias: list[FiniteFloat] | None = None
-    cutoff_hz: NonNeg = 0.0
+    cutoff_hz: NonNeg | None = None  # [Hz]
+    drift_rate: FiniteFloat | None = None  # [N/s]
     seed: int = 0
+
+
+class AssistSection(_Strict):
+    mass_ratio: Positive = 1.0
+    leash: Positive | None = None  # [m or rad]
+    workspace_margin: NonNeg = 0.02  # [m or rad]
+    oscillation_threshold: NonNeg = 0.2  # [-] 0 switches the guard off
+    oscillation_band_hz: Positive = 2.5  # [Hz]
+    oscillation_window: Positive = 0.15  # [s]
+    gain_fall_time: Positive = 0.05  # [s]
+    gain_recovery_time: Positive = 1.0  # [s]
+    velocity_floor: Positive = 0.01  # [m/s or rad/s]
+
+
+class LaneSection(_Strict):
+    rest: Literal["fixed", "intent", "intent_robust"]
+    description: str = ""
+    # dotted overrides for this lane only (impedance, controller, estimator, assist,
+    # safety, hold); the human, the plant and the timing are shared by every lane
+    set: dict[str, Any] = {}
+
+
+DEFAULT_LANES = {"fixed": LaneSection(rest="fixed"), "intent": LaneSection(rest="intent")}
+SHARED_SECTIONS = (
+    "name",
+    "description",
+    "duration",
+    "dt",
+    "plant",
+    "intention",
+    "limb",
+    "sensor",
+    "lanes",
+    "metrics",
+    "notes",
+)
 
 
 class ImpedanceSection(_Strict):
@@ -153,7 +218,7 @@ class EstimatorSection(_Strict):
     alpha_per_sample: NonNeg | None = None  # the paper's convention; alpha = this / dt
     sign: Literal[1, -1] = 1
     dead_zone: NonNeg = 0.0
-    derivative: Literal["complementary", "filter", "difference"] = "complementary"
+    derivative: Literal["complementary", "filter", "difference", "passive"] = "complementary"
     omega_c: NonNeg = 2.0
     init: Literal["zero", "match_start"] = "match_start"
 
@@ -199,8 +264,26 @@ class ScenarioFile(_Strict):
     estimator: EstimatorSection = EstimatorSection()
     safety: SafetySection = SafetySection()
     hold: HoldSection = HoldSection()
+    assist: AssistSection = AssistSection()
+    lanes: dict[str, LaneSection] = DEFAULT_LANES
     metrics: MetricsSection = MetricsSection()
     notes: dict[str, str] = {}  # provenance of values: "paper" / "ours: why"
+
+    @field_validator("lanes")
+    @classmethod
+    def _lanes(cls, v: dict[str, LaneSection]) -> dict[str, LaneSection]:
+        if not v:
+            raise ValueError("at least one lane")
+        for name, lane in v.items():
+            if not name.isidentifier():
+                raise ValueError(f"lane name {name!r}: letters, digits and '_' only")
+            for key in lane.set:
+                if key.split(".")[0] in SHARED_SECTIONS:
+                    raise ValueError(
+                        f"lane {name!r} cannot set {key!r}: every lane shares the human, "
+                        "the plant and the timing"
+                    )
+        return v
 
     @field_validator("name")
     @classmethod
@@ -297,16 +380,18 @@ class Scenario:
     # -- builders --------------------------------------------------------------------------
     def make_plant(self) -> Any:
         p = self.spec.plant
+        hand = max(self.spec.limb.M_H) if self.spec.limb.M_H else 0.0
         if p.kind == "wrist":
             from .plants.wrist import WristParams, WristPlant
 
-            return WristPlant(WristParams(dt=self.dt, **p.wrist.model_dump()))
+            return WristPlant(WristParams(dt=self.dt, hand_inertia=hand, **p.wrist.model_dump()))
         from .plants.panda import PandaPlant
 
         return PandaPlant(
             dt=self.dt,
             joint_damping=p.panda.joint_damping,
             gravity_compensation=p.panda.gravity_compensation,
+            hand_mass=hand,
         )
 
     def build_plant_info(self) -> None:
@@ -354,8 +439,8 @@ class Scenario:
             raise ConfigError("a recorded intention needs a file", key="intention.file")
         self.build_lane_configs()  # raises ConfigError from the core's own checks
 
-    def _estimator(self) -> RbfParams:
-        e = self.spec.estimator
+    def _estimator(self, spec: ScenarioFile | None = None) -> RbfParams:
+        e = (spec or self.spec).estimator
         alpha = e.alpha
         if alpha is None:
             alpha = (
@@ -383,21 +468,83 @@ class Scenario:
             init=e.init,
         )
 
-    def build_lane_configs(self) -> dict[str, LaneConfig]:
-        s = self.spec
-        lb = s.limb
-        limb = LimbParams(
+    def lane_specs(self) -> dict[str, tuple[str, ScenarioFile]]:
+        """Every lane: its rest policy and the scenario as that lane sees it (the
+        scenario with the lane's own ``set`` overrides)."""
+        out: dict[str, tuple[str, ScenarioFile]] = {}
+        for name, lane in self.spec.lanes.items():
+            spec = self.spec
+            if lane.set:
+                data = spec.model_dump(mode="python")
+                for key, value in lane.set.items():
+                    set_dotted(data, key, value)
+                try:
+                    spec = ScenarioFile.model_validate(data)
+                except ValidationError as exc:
+                    err = _format_validation(exc)
+                    raise ConfigError(str(err), key=f"lanes.{name}.set") from None
+            out[name] = (lane.rest, spec)
+        return out
+
+    def lane_names(self) -> list[str]:
+        return list(self.spec.lanes)
+
+    def _limb(self) -> LimbParams:
+        lb = self.spec.limb
+        stiff = GainSchedule(
+            tuple(lb.stiffness_schedule.times), tuple(lb.stiffness_schedule.factors)
+        )
+        res = self.spec.intention.resist
+        if res is not None:  # the limb stiffens while the human resists
+            s0, s1 = res.start, res.start + res.duration
+            times = [max(0.0, s0 - 0.05), s0 + 1e-6, s1 + 1e-6, s1 + res.blend]
+            factors = [1.0, res.stiffness_factor, res.stiffness_factor, 1.0]
+            window = GainSchedule(tuple(times), tuple(factors))
+            union = sorted(set(stiff.times) | set(times))
+            stiff = GainSchedule(tuple(union), tuple(float(stiff(t) * window(t)) for t in union))
+        return LimbParams(
             G_H=tuple(lb.G_H),
             C_H=tuple(lb.C_H),
             M_H=tuple(lb.M_H) if lb.M_H else None,
             force_cap=lb.force_cap,
-            stiffness_schedule=GainSchedule(
-                tuple(lb.stiffness_schedule.times), tuple(lb.stiffness_schedule.factors)
-            ),
+            stiffness_schedule=stiff,
             damping_schedule=GainSchedule(
                 tuple(lb.damping_schedule.times), tuple(lb.damping_schedule.factors)
             ),
+            delay=lb.delay,
+            delayed_fraction=lb.delayed_fraction,
+            effort_stiffness=lb.effort_stiffness,
         )
+
+    def _sensor(self) -> SensorParams:
+        sn = self.spec.sensor
+        given = {
+            k: v
+            for k, v in (
+                ("noise_std", sn.noise_std),
+                ("cutoff_hz", sn.cutoff_hz),
+                ("drift_rate", sn.drift_rate),
+            )
+            if v is not None
+        }
+        bias = tuple(sn.bias) if sn.bias else None
+        if sn.preset == "ideal":
+            return SensorParams(bias=bias, seed=sn.seed, **given)
+        return SensorParams.preset(sn.preset, bias=bias, seed=sn.seed, **given)
+
+    def build_lane_configs(self) -> dict[str, LaneConfig]:
+        """One :class:`LaneConfig` per lane (``[lanes]``; default ``fixed`` + ``intent``),
+        all with the same human, sensor and plant."""
+        limb = self._limb()
+        sensor = self._sensor()
+        return {
+            name: self._lane_config(rest, spec, limb, sensor)
+            for name, (rest, spec) in self.lane_specs().items()
+        }
+
+    def _lane_config(
+        self, rest: str, s: ScenarioFile, limb: LimbParams, sensor: SensorParams
+    ) -> LaneConfig:
         imp = ImpedanceParams(
             tuple(s.impedance.M_d), tuple(s.impedance.C_d), tuple(s.impedance.G_d)
         )
@@ -418,13 +565,6 @@ class Scenario:
             )
         else:
             ctrl = ModelBasedParams(K_z=c.K_z, damping=c.damping, posture=posture)
-        sn = s.sensor
-        sensor = SensorParams(
-            noise_std=sn.noise_std,
-            bias=tuple(sn.bias) if sn.bias else None,
-            cutoff_hz=sn.cutoff_hz,
-            seed=sn.seed,
-        )
         sf = s.safety
         safety = SafetyParams(
             saturate=sf.saturate,
@@ -439,20 +579,18 @@ class Scenario:
             max_speed=sf.max_speed,
         )
         hold = HoldParams(s.hold.M_d, s.hold.C_d, s.hold.G_d, s.hold.length_scale)
-        est = self._estimator()
-        return {
-            rest: LaneConfig(
-                rest=rest,
-                limb=limb,
-                impedance=imp,
-                controller=ctrl,
-                estimator=est,
-                sensor=sensor,
-                safety=safety,
-                hold=hold,
-            )
-            for rest in ("fixed", "intent")
-        }
+        a = s.assist
+        return LaneConfig(
+            rest=rest,  # type: ignore[arg-type]
+            limb=limb,
+            impedance=imp,
+            controller=ctrl,
+            estimator=self._estimator(s),
+            sensor=sensor,
+            safety=safety,
+            hold=hold,
+            assist=AssistParams(**a.model_dump()),
+        )
 
     def intention(self, x0: tuple[float, ...]) -> IntentionSource:
         """x_Hd(t), with ``x0`` the handle's start position (for relative targets)."""
@@ -466,6 +604,29 @@ class Scenario:
                 raise ConfigError(f"needs {nh} value(s)", key="intention")
             return tuple(a + (b if it.relative else 0.0) for a, b in zip(v, x0, strict=True))
 
+        src = self._base_intention(x0, rel)
+        if it.resist is not None:
+            src = Resist(src, it.resist.start, it.resist.duration, it.resist.blend)
+        if it.tremor is not None:
+            if len(it.tremor.amplitude) != nh:
+                raise ConfigError(f"needs {nh} value(s)", key="intention.tremor.amplitude")
+            src = Tremor(src, tuple(it.tremor.amplitude), it.tremor.frequency_hz, it.tremor.phase)
+        return src
+
+    def _base_intention(self, x0: tuple[float, ...], rel: Any) -> IntentionSource:
+        it = self.spec.intention
+        nh = len(x0)
+        if it.kind == "hesitant":
+            if it.target is None:
+                raise ConfigError("a hesitant intention needs a target", key="intention.target")
+            return hesitant_reaches(
+                rel(it.initial, x0) if it.initial else x0,
+                rel(it.target, x0),
+                it.start,
+                it.duration,
+                it.stops,
+                it.pause,
+            )
         if it.kind == "min_jerk":
             reaches = tuple(Reach(rel(r.target, x0), r.start, r.duration) for r in it.reaches)
             return MinJerkSequence(
@@ -554,8 +715,9 @@ def load_scenario_data(path: str | Path) -> dict[str, Any]:
 
 
 def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scenario:
-    """Read, override and validate a scenario file. Raises ConfigError (one line)."""
-    p = Path(path)
+    """Read, override and validate a scenario file (a path, or the bare name of a shipped
+    scenario). Raises ConfigError (one line)."""
+    p = resolve_scenario_path(path)
     data = load_scenario_data(p)
     for text_ov in overrides or []:
         key, value = parse_override(text_ov)
@@ -587,11 +749,15 @@ def resolve_scenario_path(name_or_path: str | Path, base_dir: Path | None = None
     shipped = SCENARIO_DIR / f"{stem}.toml"
     if p.parent == Path(".") and shipped.is_file():
         return shipped
+    if p.parent != Path(".") or p.suffix:
+        raise ConfigError("cannot read scenario file: No such file or directory", key=str(p))
     raise ConfigError(
         f"no scenario file or shipped scenario named {str(name_or_path)!r}; shipped: "
         + ", ".join(shipped_scenarios()),
         key="scenario",
     )
+
+
 DEFAULT_REPLAY_BASE = {1: "paper_time_varying.toml", 3: "panda_reach.toml"}
 
 

@@ -96,12 +96,15 @@ class RunResult:
             name: lane_metrics(tel, self.targets, self.target_tolerance)
             for name, tel in self.lanes.items()
         }
-        fixed, intent = lanes.get("fixed"), lanes.get("intent")
+        fixed = lanes.get("fixed")
         ratios: dict[str, float | None] = {}
-        if fixed and intent:
-            for key in ("peak_abs_force", "rms_force", "human_work"):
-                a, b = intent[key], fixed[key]
-                ratios[f"{key}_intent_over_fixed"] = a / b if b else None
+        if fixed:  # every other lane against the fixed-rest baseline
+            for name, m in lanes.items():
+                if name == "fixed":
+                    continue
+                for key in ("peak_abs_force", "rms_force", "human_work"):
+                    a, b = m[key], fixed[key]
+                    ratios[f"{key}_{name}_over_fixed"] = a / b if b else None
         first = next(iter(self.lanes.values()))
         return {
             "scenario": self.scenario,

@@ -29,7 +29,12 @@ def test_scenario_smoke(path, tmp_path) -> None:  # type: ignore[no-untyped-def]
     assert main(["run", str(path), "--duration", "0.4", "--out", str(out), "--quiet"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["scenario"] == path.stem
-    assert set(summary["lanes"]) == {"fixed", "intent"}
+    # every shipped scenario runs the paper's two lanes and the robust policy (issue #11)
+    assert list(summary["lanes"]) == ["fixed", "intent", "intent_robust"]
+    assert set(summary["ratios"]) >= {
+        "peak_abs_force_intent_over_fixed",
+        "peak_abs_force_intent_robust_over_fixed",
+    }
     for name, m in summary["lanes"].items():
         assert METRIC_KEYS <= set(m), name
         for key in METRIC_KEYS - {"estimation_rmse", "time_to_target_s"}:

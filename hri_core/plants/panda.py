@@ -156,12 +156,15 @@ def build_mujoco_model(
     joint_damping: float | None = None,
     urdf: Path | None = None,
     gravity_compensation: bool = False,
+    hand_mass: float = 0.0,
 ) -> mujoco.MjModel:
     """Compile the Panda (fingers welded, 7 torque motors, TCP site) as a MuJoCo model.
 
     ``dt`` [s] is the timestep; ``integrator`` is ``"euler"`` or ``"implicitfast"``;
     ``joint_damping`` [N·m·s/rad] overrides the URDF's (0.003) when given;
     ``gravity_compensation`` sets ``gravcomp = 1`` on every body (module docstring).
+    ``hand_mass: [kg]`` adds the human hand as a point mass rigidly at the TCP, in the
+    simulator only; its weight is carried by the human (gravcomp), its inertia by both.
     """
     if not (np.isfinite(dt) and 0.0 < dt <= 0.01):
         raise ConfigError(f"must be in (0, 0.01] s, got {dt!r}", key="plant.dt")
@@ -198,6 +201,16 @@ def build_mujoco_model(
         tcp_body.add_site(name=TCP_SITE, pos=[0.0, 0.0, 0.0])
     else:
         spec.body(_HAND).add_site(name=TCP_SITE, pos=[0.0, 0.0, TCP_OFFSET_M])
+
+    if not (np.isfinite(hand_mass) and hand_mass >= 0):
+        raise ConfigError(f"must be >= 0 [kg], got {hand_mass!r}", key="limb.M_H")
+    if hand_mass > 0.0:
+        parent = tcp_body if tcp_body is not None else spec.body(_HAND)
+        hand = parent.add_body(name="human_hand", pos=[0.0, 0.0, 0.0])
+        hand.mass = hand_mass
+        hand.inertia = [1e-6 * hand_mass] * 3  # [kg·m²] a point mass, nearly
+        hand.explicitinertial = True
+        hand.gravcomp = 1.0
 
     if gravity_compensation:
         for body in spec.bodies:
@@ -271,10 +284,13 @@ def build_panda_models(
     integrator: str = "euler",
     joint_damping: float | None = None,
     gravity_compensation: bool = False,
+    hand_mass: float = 0.0,
 ) -> PandaModels:
     """Build the MuJoCo model, the pinocchio model and the :class:`PlantInfo`."""
     urdf = find_panda_urdf()
-    mj_model = build_mujoco_model(dt, integrator, joint_damping, urdf, gravity_compensation)
+    mj_model = build_mujoco_model(
+        dt, integrator, joint_damping, urdf, gravity_compensation, hand_mass
+    )
     pin_model, fid = build_pinocchio_model(urdf)
     if gravity_compensation:  # the controller's view through Franka's torque interface
         pin_model.gravity.linear = np.zeros(3)
@@ -317,9 +333,11 @@ class PandaPlant:
         integrator: str = "euler",
         joint_damping: float | None = None,
         gravity_compensation: bool = False,
+        hand_mass: float = 0.0,
     ) -> None:
         self.gravity_compensation = gravity_compensation
-        models = build_panda_models(dt, integrator, joint_damping, gravity_compensation)
+        self.hand_mass = hand_mass  # [kg] the human hand at the TCP (simulator only)
+        models = build_panda_models(dt, integrator, joint_damping, gravity_compensation, hand_mass)
         self.info: PlantInfo = models.info
         self.model: mujoco.MjModel = models.mj_model
         self.data: mujoco.MjData = mujoco.MjData(self.model)

@@ -31,7 +31,8 @@ class WristParams:
     [kg·m²]`` about its centre, ``damping: [N·m·s/rad]``, ``friction: [N·m]`` (Coulomb,
     MuJoCo frictionloss), ``gravity``: plate swinging in a vertical plane (True) or a
     horizontal one, ``tau_limit: [N·m]``, ``q_limit: [rad]``, ``qd_max: [rad/s]``,
-    ``dt: [s]``."""
+    ``dt: [s]``. ``hand_inertia: [kg·m²]`` is the human hand's, rigidly on the plate:
+    only the simulator carries it (the controller's model does not know it)."""
 
     mass: float = 0.4
     lever: float = 0.05
@@ -43,13 +44,14 @@ class WristParams:
     q_limit: float = 2.5
     qd_max: float = 10.0
     dt: float = 1e-3
+    hand_inertia: float = 0.0
 
     def __post_init__(self) -> None:
         for key in ("mass", "lever", "inertia_cm", "tau_limit", "q_limit", "qd_max", "dt"):
             v = getattr(self, key)
             if not math.isfinite(v) or v <= 0:
                 raise ConfigError(f"must be finite and > 0, got {v!r}", key=f"plant.{key}")
-        for key in ("damping", "friction"):
+        for key in ("damping", "friction", "hand_inertia"):
             v = getattr(self, key)
             if not math.isfinite(v) or v < 0:
                 raise ConfigError(f"must be finite and >= 0, got {v!r}", key=f"plant.{key}")
@@ -102,6 +104,9 @@ class WristPlant:
         spec.option.gravity = [0.0, 0.0, -9.81 if p.gravity else 0.0]
         spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
         spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
+        # the hand: a rigid inertia about the hinge, in the simulator only
+        spec.joints[0].armature = spec.joints[0].armature + p.hand_inertia
+        self.hand_mass = p.hand_inertia
         act = spec.add_actuator()
         act.name = "wrist_motor"
         act.target = "wrist"
