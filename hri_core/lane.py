@@ -84,8 +84,8 @@ R_FIXED, R_INTENT, R_ROBUST = (REST_POLICIES[k] for k in ("fixed", "intent", "in
 C_DT, C_CAP, C_KLP, C_REST, C_CTRL, C_ALPHA, C_DEAD, C_DERIV, C_OMEGA, C_NORMB = range(10)
 C_KZ, C_LAM, C_KQ, C_DQ, C_RATE, C_MAXF, C_HAS_WS, C_HOLD_L, C_VMAX = range(10, 19)
 C_DELAY_N, C_RHO, C_KAPPA, C_MH, C_DRIFT, C_LEASH, C_WS_MARGIN = range(19, 26)
-C_OSC_ON, C_OSC_HP, C_OSC_T, C_OSC_DOWN, C_OSC_UP, C_OSC_VF = range(26, 32)
-N_CFG = 32
+C_OSC_ON, C_OSC_HP, C_OSC_T, C_OSC_DOWN, C_OSC_UP, C_OSC_VF, C_FLP = range(26, 33)
+N_CFG = 33
 # Indices into the per-lane integer state.
 I_WARN = 0  # MuJoCo warnings counted so far
 I_KPREV = 1  # telemetry row of the previous step (-1: none)
@@ -135,7 +135,8 @@ LANE_FIELDS = (
     "f_true",  # (nh,) limb force applied to the hand this step
     "fbuf",  # (D + 1, nh) delay line of the undelayed limb force
     "aw",  # (2,) anti-windup share of the estimator update; oscillation-guard gain
-    "osc",  # (5, nh) oscillation guard: high-pass states, last ẋ, band and total power
+    "osc",  # (6, nh) oscillation guard: high-pass states, last ẋ, band and total power;
+    # the robust lane's force filter
     "S",  # scratch ...
     "r",
 )
@@ -204,6 +205,8 @@ class AssistParams:
       above it the assist gain falls with time constant ``gain_fall_time: [s]``; it recovers at rate
       1/``gain_recovery_time: [s]``. ``velocity_floor: [m/s or rad/s]`` keeps the share
       near 0 at rest. A threshold of 0 switches the guard off.
+    - ``force_cutoff_hz: [Hz]`` first-order low-pass of the force this lane acts on
+      (0: none), so that sensor noise does not reach the torque through (28).
     """
 
     mass_ratio: float = 1.0
@@ -215,6 +218,7 @@ class AssistParams:
     gain_fall_time: float = 0.05
     gain_recovery_time: float = 1.0
     velocity_floor: float = 0.01
+    force_cutoff_hz: float = 20.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.mass_ratio) and self.mass_ratio > 0):
@@ -409,6 +413,12 @@ def lane_kernel(
         sensor_step(f_int, b_now, noise, cfg[C_KLP], f_sens)
         for i in range(nh):
             f_seen[i] = f_sens[i]
+    if rest == R_ROBUST and cfg[C_FLP] < 1.0:
+        # the robust lane low-passes the force it acts on (AssistParams.force_cutoff_hz):
+        # sensor noise would otherwise reach the torque through the -f term of (28)
+        for i in range(nh):
+            osc[5, i] += cfg[C_FLP] * (f_seen[i] - osc[5, i])
+            f_seen[i] = osc[5, i]
     # -- rest policy: fixed x_d, or x_d from the estimator (12)-(18) ----------------------
     if rest != R_FIXED:
         # anti-windup: while the reference speed is bounded the robot cannot follow x̂_Hd
@@ -689,6 +699,7 @@ class Lane:
         cfg[C_OSC_DOWN] = a.gain_fall_time
         cfg[C_OSC_UP] = a.gain_recovery_time
         cfg[C_OSC_VF] = a.velocity_floor
+        cfg[C_FLP] = SensorParams(cutoff_hz=a.force_cutoff_hz).filter_coefficient(self.dt)
         self.fbuf = np.zeros((n_delay + 1, nh))
         self.workspace = np.zeros((2, nh))
         if saf.workspace_min is not None and saf.workspace_max is not None:
@@ -734,7 +745,7 @@ class Lane:
         self.last_target = np.zeros(nh)
         self.istate = np.zeros(N_ISTATE, dtype=np.int64)  # I_WARN, I_KPREV, I_FBUF
         self.aw = np.ones(2)
-        self.osc = np.zeros((5, nh))
+        self.osc = np.zeros((6, nh))
         self.f_true = np.zeros(nh)
         self._S = np.zeros(est_params.p)
         self._r = np.zeros(3)

@@ -92,3 +92,39 @@ def lane_metrics(
         "sim_warnings": int(tel["sim_warnings"][-1]) if t.size else 0,
         "steps": int(t.size),
     }
+
+
+# Flags that say the safety layer or the simulator had to step in (not the workspace
+# clamp of the human's target, the limb's own force cap or the estimator's dead zone).
+SAFETY_FLAG_NAMES = (
+    "saturated",
+    "rate_limited",
+    "nonfinite_torque",
+    "joint_limit",
+    "velocity_limit",
+    "speed_limit",
+    "sim_warning",
+    "bad_state",
+)
+CHATTER_TV_RATIO = 3.0  # [-] torque total variation per second vs the reference lane
+
+
+def stability(m: dict[str, Any], ref: dict[str, Any] | None) -> dict[str, Any]:
+    """Whether a lane ran stably, from its metrics ``m`` and those of a reference lane
+    ``ref`` (the fixed-rest lane): **diverged** when the simulator or the safety layer had
+    to step in (any of :data:`SAFETY_FLAG_NAMES`), **chatter** when its torque total
+    variation per second exceeds :data:`CHATTER_TV_RATIO` × the reference's (issue #11's
+    criterion). ``stable`` is neither."""
+    flags = {k: v for k, v in m.get("flags", {}).items() if k in SAFETY_FLAG_NAMES}
+    tv_ratio = None
+    if ref is not None and ref.get("tau_total_variation_per_s"):
+        tv_ratio = m["tau_total_variation_per_s"] / ref["tau_total_variation_per_s"]
+    diverged = bool(flags) or m.get("sim_warnings", 0) > 0
+    chatter = tv_ratio is not None and tv_ratio > CHATTER_TV_RATIO
+    return {
+        "stable": not (diverged or chatter),
+        "diverged": diverged,
+        "chatter": chatter,
+        "tv_ratio_to_fixed": tv_ratio,
+        "safety_flags": flags,
+    }

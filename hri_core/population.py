@@ -217,6 +217,29 @@ def _is_number(v: Any) -> bool:
     return isinstance(v, int | float) and not isinstance(v, bool)
 
 
+def _list_field(dotted: str) -> bool:
+    """Whether the scenario schema holds a list at ``dotted`` (a per-axis value)."""
+    import typing
+
+    from pydantic import BaseModel
+
+    from .scenario import ScenarioFile
+
+    model: Any = ScenarioFile
+    ann: Any = None
+    for part in dotted.split("."):
+        if not (isinstance(model, type) and issubclass(model, BaseModel)):
+            return False
+        info = model.model_fields.get(part)
+        if info is None:
+            return False
+        ann = info.annotation
+        args = [a for a in typing.get_args(ann) if a is not type(None)] or [ann]
+        model = next((a for a in args if isinstance(a, type) and issubclass(a, BaseModel)), ann)
+    inner = typing.get_args(ann) or (ann,)
+    return any(typing.get_origin(a) is list or a is list for a in (ann, *inner))
+
+
 def _get_dotted(data: Any, dotted: str) -> Any:
     node = data
     for p in dotted.split("."):
@@ -337,7 +360,8 @@ class Population:
                 v = v.tolist() if v.ndim else float(v)
             per_axis = d.per_axis
             if per_axis == "auto":
-                listed = isinstance(_get_dotted(self.base_data, key), list)
+                here = _get_dotted(self.base_data, key)
+                listed = isinstance(here, list) if here is not None else _list_field(key)
                 per_axis = "same" if listed else "scalar"
             if per_axis == "same" and _is_number(v):
                 v = [v] * self.n_axes

@@ -148,6 +148,7 @@ class AssistSection(_Strict):
     gain_fall_time: Positive = 0.05  # [s]
     gain_recovery_time: Positive = 1.0  # [s]
     velocity_floor: Positive = 0.01  # [m/s or rad/s]
+    force_cutoff_hz: NonNeg = 20.0  # [Hz] 0: no filter
 
 
 class LaneSection(_Strict):

@@ -1,0 +1,157 @@
+"""The simulated human of issue #10 against closed forms: response delay, tremor, sensor
+drift, the physical hand mass, populations (reproducible, within range, validated) and a
+subject written out as a scenario."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hri_core.errors import ConfigError
+from hri_core.intention import MinJerkSequence, Reach, Tremor
+from hri_core.population import Population, load_population
+from hri_core.run import build_lanes, run_scenario
+from hri_core.scenario import load_scenario
+
+from .helpers import REPO as ROOT
+
+POPULATIONS = ROOT / "populations"
+
+
+def _run_lane(overrides: list[str], lane: str = "fixed", T: float = 2.0) -> dict[str, np.ndarray]:
+    sc = load_scenario("paper_time_varying", [*overrides, f"duration={T}"])
+    steps = round(T / sc.dt)
+    lanes = build_lanes(sc, steps, [lane])
+    ln = lanes[lane]
+    t = np.arange(steps) * sc.dt
+    xhd = np.ascontiguousarray(sc.intention(tuple(ln.x0)).sample(t))
+    for k in range(steps):
+        ln.step(t[k], xhd[k], k)
+    ln.finish()
+    sl = ln.layout.slices()
+    return {name: ln.rows[:, s] for name, s in sl.items()} | {"dt": np.array(sc.dt)}
+
+
+def test_delay_shifts_the_force_by_exactly_the_delay() -> None:
+    """With the whole response delayed (ρ = 1), f_limb(t) = f_0(t - d): the limb force
+    equals G_H (x_Hd - x) - C_H ẋ evaluated d earlier, sample for sample."""
+    d = 0.05
+    r = _run_lane([f"limb.delay={d}", "limb.delayed_fraction=1.0"])
+    n = round(d / float(r["dt"]))
+    f0 = 3.0 * (r["x_Hd"][:, 0] - r["x"][:, 0]) - 0.15 * r["xd"][:, 0]
+    np.testing.assert_allclose(r["f_limb"][n:, 0], f0[:-n], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(r["f_limb"][:n, 0], 0.0)  # nothing before the delay
+
+
+def test_delayed_fraction_mixes_now_and_then() -> None:
+    d, rho = 0.03, 0.4
+    r = _run_lane([f"limb.delay={d}", f"limb.delayed_fraction={rho}"])
+    n = round(d / float(r["dt"]))
+    f0 = 3.0 * (r["x_Hd"][:, 0] - r["x"][:, 0]) - 0.15 * r["xd"][:, 0]
+    want = (1 - rho) * f0[n:] + rho * f0[:-n]
+    np.testing.assert_allclose(r["f_limb"][n:, 0], want, atol=1e-12)
+
+
+def test_tremor_has_the_declared_frequency_and_amplitude() -> None:
+    base = MinJerkSequence((0.0,), (Reach((0.5,), 1.0, 2.0),))
+    tr = Tremor(base, (0.004,), 9.5)
+    t = np.arange(0, 4.0, 1e-3)
+    wave = tr.sample(t)[:, 0] - base.sample(t)[:, 0]
+    spec = np.abs(np.fft.rfft(wave)) * 2 / t.size
+    freqs = np.fft.rfftfreq(t.size, 1e-3)
+    assert freqs[spec.argmax()] == pytest.approx(9.5, abs=0.25)
+    assert np.max(np.abs(wave)) == pytest.approx(0.004, rel=1e-3)
+
+
+def test_sensor_drift_has_the_declared_rate() -> None:
+    """At rest the measured force is the bias drifting at drift_rate [N·m/s]."""
+    rate = 0.02
+    r = _run_lane(['intention.kind="hold"', f"sensor.drift_rate={rate}"], T=1.0)
+    t = r["t"][:, 0]
+    slope = np.polyfit(t[100:], r["f_meas"][100:, 0], 1)[0]
+    assert slope == pytest.approx(rate, rel=0.05)
+
+
+def test_sensor_preset_and_bad_preset() -> None:
+    sc = load_scenario("panda_reach", ['sensor.preset="franka_estimate"'])
+    cfg = sc.build_lane_configs()["fixed"]
+    assert cfg.sensor.noise_std == 1.0 and cfg.sensor.cutoff_hz == 30.0
+    with pytest.raises(ConfigError, match="sensor.preset"):
+        load_scenario("panda_reach", ['sensor.preset="nope"'])
+
+
+def test_hand_mass_is_the_rigid_body_dynamics() -> None:
+    """The wrist carrying a hand of inertia M_H under the same torque history accelerates
+    as a wrist of inertia I + M_H, and the sensor reads f_limb - M_H ẍ."""
+    M_H = 0.003
+    r = _run_lane([f"limb.M_H=[{M_H}]"], T=2.0)
+    np.testing.assert_allclose(
+        r["f"][:-1, 0], r["f_limb"][:-1, 0] - M_H * r["xdd"][:-1, 0], atol=1e-12
+    )
+    # equivalent rigid body: the plant's own equation with inertia I + M_H
+    from hri_core.plants.wrist import WristParams, WristPlant
+
+    sc = load_scenario("paper_time_varying")
+    w = sc.spec.plant.wrist.model_dump()
+    plain = WristPlant(WristParams(dt=sc.dt, **{**w, "friction": 0.0, "damping": 0.0}))
+    heavy = WristPlant(
+        WristParams(dt=sc.dt, hand_inertia=M_H, **{**w, "friction": 0.0, "damping": 0.0})
+    )
+    I0 = plain.params.inertia_about_axis
+    for p in (plain, heavy):
+        p.reset()
+        p.step(np.array([0.02]), np.array([0.01]))
+    assert plain.handle_acceleration()[0] == pytest.approx(0.03 / I0, rel=1e-6)
+    assert heavy.handle_acceleration()[0] == pytest.approx(0.03 / (I0 + M_H), rel=1e-6)
+
+
+def test_panda_hand_mass_must_be_one_value() -> None:
+    sc = load_scenario("panda_reach", ["limb.M_H=[1.0, 1.0, 0.5]"])
+    with pytest.raises(ConfigError, match="limb.M_H"):
+        sc.build_lane_configs()["fixed"].limb.hand_mass  # noqa: B018
+
+
+@pytest.mark.parametrize("name", ["wrist", "panda"])
+def test_population_is_reproducible_and_in_range(name: str) -> None:
+    pop = load_population(POPULATIONS / f"{name}.toml")
+    a, b = pop.sample(60), load_population(POPULATIONS / f"{name}.toml").sample(60)
+    assert [s.values for s in a] == [s.values for s in b]
+    assert pop.subject(17).values == a[17].values  # independent of how many are drawn
+    behaviours = {s.behaviour for s in pop.sample()}
+    assert behaviours == {b.name for b in pop.spec.behaviours}
+    for s in a:
+        for key, d in {**pop.spec.params}.items():
+            v = np.asarray(s.values[key], float)
+            if d.times is None and d.lo is not None and d.hi is not None:
+                assert np.all((v >= d.lo) & (v <= d.hi)), (key, v)
+        ratio = np.asarray(s.values["limb.C_H"]) / np.asarray(s.values["limb.G_H"])
+        assert np.all((ratio >= 0.02 - 1e-12) & (ratio <= 0.2 + 1e-12))
+
+
+@pytest.mark.parametrize(
+    ("patch", "key"),
+    [
+        ({"params": {"limb.G_HH": {"dist": "uniform", "lo": 1.0, "hi": 2.0}}}, "limb.G_HH"),
+        ({"params": {"limb.G_H": {"dist": "uniform", "lo": 3.0, "hi": 2.0}}}, "params.limb.G_H"),
+        ({"params": {"limb.G_H": {"dist": "gamma", "lo": 1.0, "hi": 2.0}}}, "params.limb.G_H"),
+        ({"seeed": 3}, "seeed"),
+    ],
+)
+def test_bad_population_file_names_the_key(patch: dict, key: str) -> None:  # type: ignore[type-arg]
+    data = {"name": "p", "base": str(ROOT / "scenarios" / "paper_time_varying.toml"), **patch}
+    with pytest.raises(ConfigError) as exc:
+        Population.from_dict(data)
+    msg = str(exc.value)
+    assert "\n" not in msg and key in msg, msg
+
+
+def test_subject_as_scenario_reruns_to_the_same_metrics(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    pop = load_population(POPULATIONS / "wrist.toml")
+    subj = pop.subject(3)
+    path = tmp_path / f"{subj.id}.toml"
+    path.write_text(subj.to_toml())
+    a = run_scenario(subj.scenario(), duration=1.5).summary()["lanes"]
+    b = run_scenario(load_scenario(path), duration=1.5).summary()["lanes"]
+    for lane in a:
+        for k in ("peak_abs_force", "human_work", "tau_total_variation_per_s"):
+            assert a[lane][k] == b[lane][k], (lane, k)
