@@ -76,7 +76,7 @@ def test_sensor_preset_and_bad_preset() -> None:
     sc = load_scenario("panda_reach", ['sensor.preset="franka_estimate"'])
     cfg = sc.build_lane_configs()["fixed"]
     assert cfg.sensor.noise_std == 1.0 and cfg.sensor.cutoff_hz == 30.0
-    with pytest.raises(ConfigError, match="sensor.preset"):
+    with pytest.raises(ConfigError, match=r"sensor\.preset"):
         load_scenario("panda_reach", ['sensor.preset="nope"'])
 
 
@@ -107,7 +107,7 @@ def test_hand_mass_is_the_rigid_body_dynamics() -> None:
 
 def test_panda_hand_mass_must_be_one_value() -> None:
     sc = load_scenario("panda_reach", ["limb.M_H=[1.0, 1.0, 0.5]"])
-    with pytest.raises(ConfigError, match="limb.M_H"):
+    with pytest.raises(ConfigError, match=r"limb\.M_H"):
         sc.build_lane_configs()["fixed"].limb.hand_mass  # noqa: B018
 
 
