@@ -293,14 +293,14 @@ class Tremor:
 @dataclass(frozen=True)
 class Resist:
     """A human who resists for a while: from ``start: [s]`` for ``duration: [s]`` the
-    intention holds where it was at ``start`` (whatever the robot does), then rejoins the
-    base profile with a minimum-jerk blend of ``blend: [s]``. The lane also stiffens the
-    limb over the window (scenario ``intention.resist.stiffness_factor``)."""
+    intention holds where it was at ``start`` (whatever the robot does); afterwards the
+    plan resumes where it stopped, ``duration`` late: x_Hd(t) = base(t - duration). The
+    scenario also stiffens the limb over the window (``intention.resist.stiffness_factor``)."""
 
     base: IntentionSource
     start: float
     duration: float
-    blend: float = 0.3
+    blend: float = 0.3  # [s] (kept for files that give it; the resumed plan is continuous)
 
     def __post_init__(self) -> None:
         for key, v in (("start", self.start), ("duration", self.duration)):
@@ -315,8 +315,5 @@ class Resist:
 
     def sample(self, t: np.ndarray) -> np.ndarray:
         t = np.asarray(t, dtype=float)
-        out = self.base.sample(t)
-        held = self.base.sample(np.array([self.start]))[0]
-        end = self.start + self.duration
-        w = np.where(t < self.start, 0.0, 1.0 - min_jerk((t - end) / self.blend))
-        return out + w[:, None] * (held - out)
+        shifted = np.where(t < self.start, t, np.maximum(self.start, t - self.duration))
+        return self.base.sample(shifted)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 from numba import types
@@ -31,14 +31,23 @@ from .controllers import (
 )
 from .errors import ConfigError, PlantError
 from .impedance import ImpedanceParams, impedance_reference
-from .limb import LimbParams, SensorParams, limb_force, sensor_step
+from .limb import EFFORT_MAX_GAIN, LimbParams, SensorParams, limb_force, sensor_step
 from .plants.base import Plant
-from .rbfnn import Estimator, RbfParams, estimator_step
+from .rbfnn import Estimator, RbfParams
+from .rest_policy import (
+    N_RP,
+    N_STATE,
+    R_FIXED,
+    REST_POLICIES,
+    AssistParams,
+    RestPolicy,
+    pack_rest_params,
+    rest_step,
+)
 from .safety import (
     FLAG_BAD_FORCE,
     FLAG_BAD_STATE,
     FLAG_BAD_TARGET,
-    FLAG_DEAD_ZONE,
     FLAG_FORCE_CAP,
     FLAG_SIM_WARNING,
     FLAG_SPEED_LIMIT,
@@ -72,20 +81,12 @@ from .telemetry_layout import (
     Layout,
 )
 
-# Rest policies (the rest position x_d of the target impedance (7)): the code of each,
-# as the kernel knows it. "fixed": x_d = x(0). "intent": the paper's x_d from x̂_Hd
-# (11)-(18). "intent_robust": the same network, its rate fed through a passive rest point
-# with a leash and anti-windup (docs/robust_intent.md).
-REST_POLICIES = {"fixed": 0, "intent": 1, "intent_robust": 2}
-RestPolicy = Literal["fixed", "intent", "intent_robust"]
-R_FIXED, R_INTENT, R_ROBUST = (REST_POLICIES[k] for k in ("fixed", "intent", "intent_robust"))
-
 # Indices into the float64 configuration vector handed to the kernel.
-C_DT, C_CAP, C_KLP, C_REST, C_CTRL, C_ALPHA, C_DEAD, C_DERIV, C_OMEGA, C_NORMB = range(10)
-C_KZ, C_LAM, C_KQ, C_DQ, C_RATE, C_MAXF, C_HAS_WS, C_HOLD_L, C_VMAX = range(10, 19)
-C_DELAY_N, C_RHO, C_KAPPA, C_MH, C_DRIFT, C_LEASH, C_WS_MARGIN = range(19, 26)
-C_OSC_ON, C_OSC_HP, C_OSC_T, C_OSC_DOWN, C_OSC_UP, C_OSC_VF, C_FLP = range(26, 33)
-N_CFG = 33
+C_DT, C_CAP, C_KLP, C_REST, C_CTRL, C_ALPHA, C_DERIV, C_KZ, C_LAM, C_KQ = range(10)
+C_DQ, C_RATE, C_MAXF, C_HAS_WS, C_HOLD_L, C_VMAX, C_DELAY_N, C_RHO, C_KAPPA = range(10, 19)
+C_MH, C_DRIFT = range(19, 21)
+C_RP0 = 21  # the rest policy's parameter block (rest_policy.RP_*), N_RP values
+N_CFG = C_RP0 + N_RP
 # Indices into the per-lane integer state.
 I_WARN = 0  # MuJoCo warnings counted so far
 I_KPREV = 1  # telemetry row of the previous step (-1: none)
@@ -135,8 +136,7 @@ LANE_FIELDS = (
     "f_true",  # (nh,) limb force applied to the hand this step
     "fbuf",  # (D + 1, nh) delay line of the undelayed limb force
     "aw",  # (2,) anti-windup share of the estimator update; oscillation-guard gain
-    "osc",  # (6, nh) oscillation guard: high-pass states, last ẋ, band and total power;
-    # the robust lane's force filter
+    "osc",  # (rest_policy.N_STATE, nh) the robust rest policy's filters
     "S",  # scratch ...
     "r",
 )
@@ -186,49 +186,6 @@ class HoldParams:
 
     def impedance(self, n: int) -> ImpedanceParams:
         return ImpedanceParams((self.M_d,) * n, (self.C_d,) * n, (self.G_d,) * n)
-
-
-@dataclass(frozen=True)
-class AssistParams:
-    """The robust intention policy's own parameters (rest policy ``intent_robust``;
-    docs/robust_intent.md).
-
-    - ``mass_ratio: [-]`` virtual mass of the passive rest point, M_a = ratio × M_d per
-      axis; ≥ 1 keeps the rendered admittance passive (the theory note).
-    - ``leash: [m or rad]`` the rest point stays within this distance of the handle
-      (None: no leash); adaptation stops while it pulls on the leash (anti-windup).
-    - ``workspace_margin: [m or rad]`` with a workspace box, the rest point stays within
-      the box grown by this margin.
-    - oscillation guard: ``oscillation_threshold: [-]`` ratio of the handle's velocity
-      power above ``oscillation_band_hz: [Hz]`` (2nd-order high-pass; voluntary motion
-      lies below ~2 Hz) to its whole power, averaged over ``oscillation_window: [s]``;
-      above it the assist gain falls with time constant ``gain_fall_time: [s]``; it recovers at rate
-      1/``gain_recovery_time: [s]``. ``velocity_floor: [m/s or rad/s]`` keeps the share
-      near 0 at rest. A threshold of 0 switches the guard off.
-    - ``force_cutoff_hz: [Hz]`` first-order low-pass of the force this lane acts on
-      (0: none), so that sensor noise does not reach the torque through (28).
-    """
-
-    mass_ratio: float = 1.0
-    leash: float | None = None
-    workspace_margin: float = 0.02
-    oscillation_threshold: float = 0.2
-    oscillation_band_hz: float = 2.5
-    oscillation_window: float = 0.15
-    gain_fall_time: float = 0.05
-    gain_recovery_time: float = 1.0
-    velocity_floor: float = 0.01
-    force_cutoff_hz: float = 20.0
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.mass_ratio) and self.mass_ratio > 0):
-            raise ConfigError(f"must be > 0, got {self.mass_ratio!r}", key="assist.mass_ratio")
-        if self.leash is not None and not (math.isfinite(self.leash) and self.leash > 0):
-            raise ConfigError(f"must be > 0, got {self.leash!r}", key="assist.leash")
-        if not (math.isfinite(self.workspace_margin) and self.workspace_margin >= 0):
-            raise ConfigError(
-                f"must be >= 0, got {self.workspace_margin!r}", key="assist.workspace_margin"
-            )
 
 
 @dataclass(frozen=True)
@@ -284,6 +241,7 @@ def lane_kernel(
     centers, inv_w2, inv_scale, offset = B.centers, B.inv_w2, B.inv_scale, B.offset
     W, ref, f_sens, f_l, theta, tau = B.W, B.ref, B.f_sens, B.f_l, B.theta, B.tau
     aw, fbuf, assist_mass, osc = B.aw, B.fbuf, B.assist_mass, B.osc
+    no_box = np.empty((2, 0))
     last_target, istate, f_true, scratch_S, scratch_r = (
         B.last_target,
         B.istate,
@@ -361,11 +319,12 @@ def lane_kernel(
     # -- human limb (8)/(9): effort-dependent stiffness, response delay, force cap ------------
     gains = limb_gains.copy()
     kappa = cfg[C_KAPPA]
-    if kappa > 0.0:  # co-contraction: G_H = G_0 s(t) + κ|f_limb|, C_H in proportion
+    if kappa > 0.0:  # co-contraction: G_H = G_0 s(t) + κ|f_limb|, C_H in proportion,
+        # at most EFFORT_MAX_GAIN × G_0 s(t) (LimbParams)
         for i in range(nh):
             g0 = limb_gains[2, i]
             if g0 > 0.0:
-                scale = 1.0 + kappa * abs(f_true[i]) / g0
+                scale = 1.0 + min(kappa * abs(f_true[i]) / g0, EFFORT_MAX_GAIN - 1.0)
                 gains[1, i] *= scale
                 gains[2, i] *= scale
     for i in range(nh):
@@ -413,97 +372,33 @@ def lane_kernel(
         sensor_step(f_int, b_now, noise, cfg[C_KLP], f_sens)
         for i in range(nh):
             f_seen[i] = f_sens[i]
-    if rest == R_ROBUST and cfg[C_FLP] < 1.0:
-        # the robust lane low-passes the force it acts on (AssistParams.force_cutoff_hz):
-        # sensor noise would otherwise reach the torque through the -f term of (28)
-        for i in range(nh):
-            osc[5, i] += cfg[C_FLP] * (f_seen[i] - osc[5, i])
-            f_seen[i] = osc[5, i]
-    # -- rest policy: fixed x_d, or x_d from the estimator (12)-(18) ----------------------
+    # -- rest policy: x_d fixed, or from the estimator (12)-(18) (rest_policy.py) ---------
     if rest != R_FIXED:
         # anti-windup: while the reference speed is bounded the robot cannot follow x̂_Hd
         # at the rate the force asks for, so Ŵ integrates only the share it can follow
-        # (aw[0] = v_max/‖ẋ_r‖ of the previous step; 1 when unbounded)
-        alpha = cfg[C_ALPHA] * aw[0]
-        if (flags & FLAG_BAD_FORCE) != 0:
-            alpha = 0.0  # bad force: no adaptation
-        leash = cfg[C_LEASH]
-        if rest == R_ROBUST:
-            # conditional integration: no adaptation while the rest point sits on its
-            # leash or on the workspace margin and the force pushes it further out
-            for i in range(nh):
-                out = ref[0, i] - x[i]
-                push = f_seen[i]
-                if leash > 0.0 and abs(out) >= leash * 0.999 and out * push > 0.0:
-                    alpha = 0.0
-                if cfg[C_HAS_WS] > 0.0:
-                    lo = workspace[0, i] - cfg[C_WS_MARGIN]
-                    hi = workspace[1, i] + cfg[C_WS_MARGIN]
-                    if (ref[0, i] <= lo and push < 0.0) or (ref[0, i] >= hi and push > 0.0):
-                        alpha = 0.0
-        if rest == R_ROBUST and cfg[C_OSC_ON] > 0.0:
-            # oscillation guard (after Dimeas & Aspragathos 2016): the share of the
-            # handle's velocity power above the voluntary band (2nd-order high-pass at
-            # C_OSC_HP rad/s); above C_OSC_ON the assist gain falls fast, else it recovers
-            # slowly. With gain 0 the lane is the fixed-rest impedance (stable).
-            kh = 1.0 / (1.0 + cfg[C_OSC_HP] * dt)
-            kp = dt / cfg[C_OSC_T]
-            ratio = 0.0
-            for i in range(nh):
-                v = xd_task[i]
-                h1 = kh * (osc[0, i] + v - osc[2, i])
-                h2 = kh * (osc[1, i] + h1 - osc[0, i])
-                osc[0, i] = h1
-                osc[1, i] = h2
-                osc[2, i] = v
-                osc[3, i] += kp * (h2 * h2 - osc[3, i])
-                osc[4, i] += kp * (v * v - osc[4, i])
-                ratio = max(ratio, osc[3, i] / (osc[4, i] + cfg[C_OSC_VF] ** 2))
-            if ratio > cfg[C_OSC_ON]:
-                aw[1] -= dt / cfg[C_OSC_DOWN] * aw[1]
-            else:
-                aw[1] = min(1.0, aw[1] + dt / cfg[C_OSC_UP])
-            alpha *= aw[1]
-        paused = estimator_step(
+        # (aw[0] = v_max/‖ẋ_r‖ of the previous step; 1 when unbounded); a bad force
+        # stops adaptation
+        alpha = 0.0 if (flags & FLAG_BAD_FORCE) != 0 else cfg[C_ALPHA] * aw[0]
+        flags |= rest_step(
+            rest,
+            cfg[C_RP0 : C_RP0 + N_RP],
+            alpha,
+            workspace if cfg[C_HAS_WS] > 0.0 else no_box,
             W,
             centers,
             inv_w2,
             inv_scale,
             offset,
-            cfg[C_NORMB] > 0.0,
-            alpha,
-            cfg[C_DEAD],
-            int(cfg[C_DERIV]),
-            cfg[C_OMEGA],
-            dt,
+            ref,
+            assist_mass,
+            osc,
+            aw,
             f_seen[:nh],
             x,
             xd_task[:nh],
             scratch_S,
             scratch_r,
-            ref,
-            assist_mass,
         )
-        if paused > 0:
-            flags |= FLAG_DEAD_ZONE
-        if rest == R_ROBUST:  # the leash and the workspace margin bound the rest point
-            for i in range(nh):
-                lo = -math.inf
-                hi = math.inf
-                if leash > 0.0:
-                    lo = x[i] - leash
-                    hi = x[i] + leash
-                if cfg[C_HAS_WS] > 0.0:
-                    lo = max(lo, workspace[0, i] - cfg[C_WS_MARGIN])
-                    hi = min(hi, workspace[1, i] + cfg[C_WS_MARGIN])
-                if ref[0, i] < lo:
-                    ref[0, i] = lo
-                    ref[1, i] = max(ref[1, i], 0.0)
-                    ref[2, i] = 0.0
-                elif ref[0, i] > hi:
-                    ref[0, i] = hi
-                    ref[1, i] = min(ref[1, i], 0.0)
-                    ref[2, i] = 0.0
     # -- impedance reference (19)-(27) on all task coordinates ----------------------------
     e = np.empty(nt)
     e_dot = np.empty(nt)
@@ -670,11 +565,11 @@ class Lane:
         cfg[C_KLP] = config.sensor.filter_coefficient(self.dt)
         cfg[C_REST] = REST_POLICIES[config.rest]
         cfg[C_CTRL] = 1.0 if self.model_based else 0.0
-        cfg[C_ALPHA] = self.estimator.alpha_signed
-        cfg[C_DEAD] = est_params.dead_zone
+        cfg[C_ALPHA] = self.estimator.alpha_signed * (
+            config.assist.gain_ratio if config.rest == "intent_robust" else 1.0
+        )
         cfg[C_DERIV] = self.estimator.derivative
-        cfg[C_OMEGA] = est_params.omega_c
-        cfg[C_NORMB] = 1.0 if est_params.normalized_basis else 0.0
+        cfg[C_RP0 : C_RP0 + N_RP] = pack_rest_params(est_params, config.assist, self.dt)
         if isinstance(ctrl, ModelBasedParams):
             cfg[C_KZ], cfg[C_LAM] = ctrl.K_z, ctrl.damping
             cfg[C_KQ], cfg[C_DQ] = ctrl.posture.K_q, ctrl.posture.D_q
@@ -690,16 +585,6 @@ class Lane:
         cfg[C_KAPPA] = limb.effort_stiffness
         cfg[C_MH] = hand
         cfg[C_DRIFT] = config.sensor.drift_rate
-        cfg[C_LEASH] = config.assist.leash if config.assist.leash is not None else -1.0
-        cfg[C_WS_MARGIN] = config.assist.workspace_margin
-        a = config.assist
-        cfg[C_OSC_ON] = a.oscillation_threshold
-        cfg[C_OSC_HP] = 2.0 * math.pi * a.oscillation_band_hz
-        cfg[C_OSC_T] = a.oscillation_window
-        cfg[C_OSC_DOWN] = a.gain_fall_time
-        cfg[C_OSC_UP] = a.gain_recovery_time
-        cfg[C_OSC_VF] = a.velocity_floor
-        cfg[C_FLP] = SensorParams(cutoff_hz=a.force_cutoff_hz).filter_coefficient(self.dt)
         self.fbuf = np.zeros((n_delay + 1, nh))
         self.workspace = np.zeros((2, nh))
         if saf.workspace_min is not None and saf.workspace_max is not None:
@@ -745,7 +630,7 @@ class Lane:
         self.last_target = np.zeros(nh)
         self.istate = np.zeros(N_ISTATE, dtype=np.int64)  # I_WARN, I_KPREV, I_FBUF
         self.aw = np.ones(2)
-        self.osc = np.zeros((6, nh))
+        self.osc = np.zeros((N_STATE, nh))
         self.f_true = np.zeros(nh)
         self._S = np.zeros(est_params.p)
         self._r = np.zeros(3)

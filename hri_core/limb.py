@@ -53,6 +53,10 @@ class GainSchedule:
 # Upper bound of the response delay [s]: long-latency reflexes end by ~100 ms and
 # voluntary reactions start at 150-250 ms (see DESIGN notes, "The human in numbers").
 MAX_DELAY_S = 0.25
+# Co-contraction raises stiffness at most this many times (G_H <= 3 G_0): with f = G_H e
+# and G_H = G_0 + κ|f|, f = G_0 e / (1 - κ e) grows without bound as κe → 1, which no
+# muscle does (stiffness saturates with activation).
+EFFORT_MAX_GAIN = 3.0
 
 
 @dataclass(frozen=True)
@@ -71,8 +75,9 @@ class LimbParams:
       (a pure shift); real limbs keep an undelayed intrinsic part (muscle visco-
       elasticity) beside the delayed reflex part.
     - ``effort_stiffness: [1/m]`` or ``[1/rad]`` κ: co-contraction with effort,
-      G_H(t) = G_0·s(t)·(1 + κ |f_limb|/G_0·...) — precisely G_H = G_0 s(t) + κ |f_limb|,
-      with C_H scaled in the same proportion (damping rises with stiffness).
+      G_H = G_0 s(t) + κ |f_limb| (|f_limb| of the previous step), at most
+      :data:`EFFORT_MAX_GAIN` × G_0 s(t); C_H scales in the same proportion (damping rises
+      with stiffness).
     - ``force_cap: [N]`` or ``[N·m]`` bounds the norm of the force (a person cannot push
       with 10 kN; ISO/TS 15066 quasi-static hand limit 140 N).
     - ``stiffness_schedule`` scales G_H(t) and ``damping_schedule`` C_H(t) (Remark 3).

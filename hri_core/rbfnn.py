@@ -242,9 +242,10 @@ def estimator_step(
             # M_a v̇ = f - v/β with β = α SᵀS ≥ 0: the rest point is a virtual mass M_a
             # on a damper 1/β pushed by the force; implicit Euler of the damper (stable
             # for every β, v = 0 when β = 0). Its Ŵ̇ᵀS = β f is the paper's rate.
-            beta = max(alpha_signed * ss, 0.0) if adapt else 0.0
+            beta = max(alpha_signed * ss, 0.0)
             bm = beta * assist_mass[i]
-            v = (bm * xd_prev + dt * beta * f[i]) / (bm + dt)
+            push = beta * f[i] if adapt else 0.0  # in the dead zone the rest point coasts
+            v = (bm * xd_prev + dt * push) / (bm + dt)
             ref[0, i] += dt * v
             ref[1, i] = v
             ref[2, i] = (v - xd_prev) / dt  # fed forward: the series element's ẍ_d

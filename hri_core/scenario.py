@@ -33,9 +33,10 @@ from .intention import (
     Tremor,
     hesitant_reaches,
 )
-from .lane import AssistParams, HoldParams, LaneConfig
+from .lane import HoldParams, LaneConfig
 from .limb import GainSchedule, LimbParams, SensorParams
 from .rbfnn import RbfParams
+from .rest_policy import AssistParams
 from .safety import SafetyParams
 from .schedules import Schedule
 
@@ -140,6 +141,7 @@ class SensorSection(_Strict):
 
 class AssistSection(_Strict):
     mass_ratio: Positive = 1.0
+    gain_ratio: NonNeg = 1.0
     leash: Positive | None = None  # [m or rad]
     workspace_margin: NonNeg = 0.02  # [m or rad]
     oscillation_threshold: NonNeg = 0.2  # [-] 0 switches the guard off

@@ -1,0 +1,230 @@
+"""Rest policies: where the rest position x_d of the target impedance (7) comes from.
+
+- ``fixed``: x_d = x(0), fixed-rest impedance (the paper's baseline).
+- ``intent``: the paper's method, x_d from the RBF-network estimate x̂_Hd (11)-(18)
+  (:mod:`hri_core.rbfnn`, complementary construction of x_d, ẋ_d).
+- ``intent_robust``: the same network and update law, but its rate Ŵ̇ᵀS = β f drives a
+  *passive rest point*: a virtual mass M_a on a damper 1/β pushed by the measured force
+  (M_a v̇ = f - v/β), in series with the target impedance. With M_a ≥ M_d the rendered
+  admittance stays passive for every human (docs/robust_intent.md); a leash and the
+  workspace margin bound x_d, adaptation stops while it presses on them (anti-windup),
+  an oscillation guard lowers β toward 0 (the fixed lane) when the handle oscillates
+  above the voluntary band, and the force it acts on is low-passed.
+
+:func:`rest_step` is the whole policy for one step. It is given what a robot measures (the
+force f, the handle position x and velocity ẋ), its own parameters and its own state,
+never the human's parameters or x_Hd.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from ._jit import kernel
+from .errors import ConfigError
+from .limb import SensorParams
+from .rbfnn import RbfParams, estimator_step
+from .safety import FLAG_DEAD_ZONE
+
+# The code of each policy, as the lane kernel knows it.
+REST_POLICIES = {"fixed": 0, "intent": 1, "intent_robust": 2}
+RestPolicy = Literal["fixed", "intent", "intent_robust"]
+R_FIXED, R_INTENT, R_ROBUST = (REST_POLICIES[k] for k in ("fixed", "intent", "intent_robust"))
+
+# Indices into the policy's packed parameters (pack_rest_params).
+RP_DT, RP_DEAD, RP_DERIV, RP_OMEGA, RP_NORMB, RP_LEASH, RP_WSM, RP_FLP = range(8)
+RP_OSC_ON, RP_OSC_HP, RP_OSC_T, RP_OSC_DOWN, RP_OSC_UP, RP_OSC_VF = range(8, 14)
+N_RP = 14
+# Rows of the policy's state array ``state`` (N_STATE, nh).
+S_HP1, S_HP2, S_VPREV, S_PBAND, S_PALL, S_FLP = range(6)
+N_STATE = 6
+
+
+@dataclass(frozen=True)
+class AssistParams:
+    """The robust intention policy's own parameters (rest policy ``intent_robust``;
+    docs/robust_intent.md).
+
+    - ``mass_ratio: [-]`` virtual mass of the passive rest point, M_a = ratio × M_d per
+      axis; ≥ 1 keeps the rendered admittance passive (the theory note).
+    - ``gain_ratio: [-]`` the policy adapts at gain_ratio × the estimator's α (passivity
+      holds for any α ≥ 0, so it may assist more than the paper's lane can).
+    - ``leash: [m or rad]`` the rest point stays within this distance of the handle
+      (None: no leash); adaptation stops while it pulls on the leash (anti-windup).
+    - ``workspace_margin: [m or rad]`` with a workspace box, the rest point stays within
+      the box grown by this margin.
+    - oscillation guard: ``oscillation_threshold: [-]`` ratio of the handle's velocity
+      power above ``oscillation_band_hz: [Hz]`` (2nd-order high-pass; voluntary motion
+      lies below ~2 Hz) to its whole power, averaged over ``oscillation_window: [s]``;
+      above it the assist gain falls with time constant ``gain_fall_time: [s]``; it recovers at rate
+      1/``gain_recovery_time: [s]``. ``velocity_floor: [m/s or rad/s]`` keeps the share
+      near 0 at rest. A threshold of 0 switches the guard off.
+    - ``force_cutoff_hz: [Hz]`` first-order low-pass of the force this lane acts on
+      (0: none), so that sensor noise does not reach the torque through (28).
+    """
+
+    mass_ratio: float = 1.0
+    gain_ratio: float = 1.0
+    leash: float | None = None
+    workspace_margin: float = 0.02
+    oscillation_threshold: float = 0.2
+    oscillation_band_hz: float = 2.5
+    oscillation_window: float = 0.15
+    gain_fall_time: float = 0.05
+    gain_recovery_time: float = 1.0
+    velocity_floor: float = 0.01
+    force_cutoff_hz: float = 20.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.mass_ratio) and self.mass_ratio > 0):
+            raise ConfigError(f"must be > 0, got {self.mass_ratio!r}", key="assist.mass_ratio")
+        if not (math.isfinite(self.gain_ratio) and self.gain_ratio >= 0):
+            raise ConfigError(f"must be >= 0, got {self.gain_ratio!r}", key="assist.gain_ratio")
+        if self.leash is not None and not (math.isfinite(self.leash) and self.leash > 0):
+            raise ConfigError(f"must be > 0, got {self.leash!r}", key="assist.leash")
+        if not (math.isfinite(self.workspace_margin) and self.workspace_margin >= 0):
+            raise ConfigError(
+                f"must be >= 0, got {self.workspace_margin!r}", key="assist.workspace_margin"
+            )
+
+
+def pack_rest_params(est: RbfParams, assist: AssistParams, dt: float) -> np.ndarray:
+    """The policy's parameters as the kernel reads them (RP_* indices)."""
+    from .rbfnn import DERIVATIVES
+
+    p = np.zeros(N_RP)
+    p[RP_DT] = dt
+    p[RP_DEAD] = est.dead_zone
+    p[RP_DERIV] = DERIVATIVES[est.derivative]
+    p[RP_OMEGA] = est.omega_c
+    p[RP_NORMB] = 1.0 if est.normalized_basis else 0.0
+    p[RP_LEASH] = assist.leash if assist.leash is not None else -1.0
+    p[RP_WSM] = assist.workspace_margin
+    p[RP_FLP] = SensorParams(cutoff_hz=assist.force_cutoff_hz).filter_coefficient(dt)
+    p[RP_OSC_ON] = assist.oscillation_threshold
+    p[RP_OSC_HP] = 2.0 * math.pi * assist.oscillation_band_hz
+    p[RP_OSC_T] = assist.oscillation_window
+    p[RP_OSC_DOWN] = assist.gain_fall_time
+    p[RP_OSC_UP] = assist.gain_recovery_time
+    p[RP_OSC_VF] = assist.velocity_floor
+    return p
+
+
+@kernel
+def rest_step(
+    rest: int,  # REST_POLICIES[...], not "fixed"
+    rp: np.ndarray,  # (N_RP,) pack_rest_params
+    alpha: float,  # [position/(force·s)] signed adaptation rate for this step
+    box: np.ndarray,  # (2, nh) workspace box [lower; upper], or (2, 0) for none
+    W: np.ndarray,  # (nh, p) network weights (in/out)
+    centers: np.ndarray,
+    inv_w2: np.ndarray,
+    inv_scale: np.ndarray,
+    offset: np.ndarray,
+    ref: np.ndarray,  # (4, nh) x_d, ẋ_d, ẍ_d, x̂_Hd (in/out)
+    assist_mass: np.ndarray,  # (nh,) [kg or kg·m²] M_a
+    state: np.ndarray,  # (N_STATE, nh) the robust policy's filters (in/out)
+    aw: np.ndarray,  # (2,) [anti-windup share, oscillation-guard gain] (in/out)
+    f: np.ndarray,  # (nh,) measured force (the robust policy low-passes it in place)
+    x: np.ndarray,  # (nh,) handle position
+    xd: np.ndarray,  # (nh,) handle velocity
+    S: np.ndarray,  # (p,) scratch
+    r: np.ndarray,  # (3,) scratch
+) -> int:
+    """One step of a rest policy that uses the estimator; returns flag bits."""
+    nh = x.shape[0]
+    dt = rp[RP_DT]
+    flags = 0
+    robust = rest == R_ROBUST
+    has_box = box.shape[1] == nh
+    leash = rp[RP_LEASH]
+    if robust:
+        if rp[RP_FLP] < 1.0:  # low-pass the force this lane acts on (AssistParams)
+            for i in range(nh):
+                state[S_FLP, i] += rp[RP_FLP] * (f[i] - state[S_FLP, i])
+                f[i] = state[S_FLP, i]
+        # conditional integration: no adaptation while the rest point sits on its leash
+        # or on the workspace margin and the force pushes it further out
+        for i in range(nh):
+            out = ref[0, i] - x[i]
+            if leash > 0.0 and abs(out) >= leash * 0.999 and out * f[i] > 0.0:
+                alpha = 0.0
+            if has_box:
+                lo = box[0, i] - rp[RP_WSM]
+                hi = box[1, i] + rp[RP_WSM]
+                if (ref[0, i] <= lo and f[i] < 0.0) or (ref[0, i] >= hi and f[i] > 0.0):
+                    alpha = 0.0
+        if rp[RP_OSC_ON] > 0.0:
+            # oscillation guard (after Dimeas & Aspragathos 2016): the ratio of the
+            # handle's velocity power above the voluntary band (2nd-order high-pass) to
+            # its whole power; above the threshold the assist gain falls fast, below it
+            # recovers slowly. At gain 0 the force no longer drives the rest point and the
+            # lane tends to the fixed-rest impedance.
+            kh = 1.0 / (1.0 + rp[RP_OSC_HP] * dt)
+            kp = dt / rp[RP_OSC_T]
+            ratio = 0.0
+            for i in range(nh):
+                v = xd[i]
+                h1 = kh * (state[S_HP1, i] + v - state[S_VPREV, i])
+                h2 = kh * (state[S_HP2, i] + h1 - state[S_HP1, i])
+                state[S_HP1, i] = h1
+                state[S_HP2, i] = h2
+                state[S_VPREV, i] = v
+                state[S_PBAND, i] += kp * (h2 * h2 - state[S_PBAND, i])
+                state[S_PALL, i] += kp * (v * v - state[S_PALL, i])
+                ratio = max(ratio, state[S_PBAND, i] / (state[S_PALL, i] + rp[RP_OSC_VF] ** 2))
+            if ratio > rp[RP_OSC_ON]:
+                aw[1] -= dt / rp[RP_OSC_DOWN] * aw[1]
+            else:
+                aw[1] = min(1.0, aw[1] + dt / rp[RP_OSC_UP])
+    # the guard scales the force that drives the network and the rest point (not β: the
+    # rest point then coasts to rest on its own damper instead of stopping with a jolt)
+    g = aw[1] if robust else 1.0
+    fin = np.empty(nh)
+    for i in range(nh):
+        fin[i] = g * f[i]
+    paused = estimator_step(
+        W,
+        centers,
+        inv_w2,
+        inv_scale,
+        offset,
+        rp[RP_NORMB] > 0.0,
+        alpha,
+        rp[RP_DEAD],
+        int(rp[RP_DERIV]),
+        rp[RP_OMEGA],
+        dt,
+        fin,
+        x,
+        xd,
+        S,
+        r,
+        ref,
+        assist_mass,
+    )
+    if paused > 0:
+        flags |= FLAG_DEAD_ZONE
+    if robust:  # the leash and the workspace margin bound the rest point
+        for i in range(nh):
+            lo = -math.inf
+            hi = math.inf
+            if leash > 0.0:
+                lo = x[i] - leash
+                hi = x[i] + leash
+            if has_box:
+                lo = max(lo, box[0, i] - rp[RP_WSM])
+                hi = min(hi, box[1, i] + rp[RP_WSM])
+            if ref[0, i] < lo:
+                ref[0, i] = lo
+                ref[1, i] = max(ref[1, i], 0.0)
+                ref[2, i] = 0.0
+            elif ref[0, i] > hi:
+                ref[0, i] = hi
+                ref[1, i] = min(ref[1, i], 0.0)
+                ref[2, i] = 0.0
+    return flags
