@@ -372,6 +372,7 @@ def lane_kernel(
         sensor_step(f_int, b_now, noise, cfg[C_KLP], f_sens)
         for i in range(nh):
             f_seen[i] = f_sens[i]
+    f_reported = f_seen[:nh].copy()  # telemetry: what the sensor reported
     # -- rest policy: x_d fixed, or from the estimator (12)-(18) (rest_policy.py) ---------
     if rest != R_FIXED:
         # anti-windup: while the reference speed is bounded the robot cannot follow x̂_Hd
@@ -474,7 +475,7 @@ def lane_kernel(
     _put(row, cols, F_XD_D, ref[1])
     _put(row, cols, F_XDD_D, ref[2])
     _put(row, cols, F_F, f_int)  # made exact by the next step (f_limb - M_H ẍ)
-    _put(row, cols, F_F_MEAS, f_seen)
+    _put(row, cols, F_F_MEAS, f_reported)
     _put(row, cols, F_F_LIMB, f_true)
     _put(row, cols, F_U, u)
     _put(row, cols, F_TAU, tau)
