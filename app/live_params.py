@@ -53,6 +53,17 @@ class LiveParams(BaseModel):
         0.0, description="adaptation dead zone |f| [N] (Remark 5)"
     )
     inner_loop: Literal["adaptive", "model_based"] = "adaptive"
+    intent_policy: Literal["intent_robust", "intent"] = Field(
+        "intent_robust",
+        description="the right-hand arm's rest policy: the robust intention policy "
+        "(docs/robust_intent.md) or the paper's (11)-(18) as printed",
+    )
+    M_H: Annotated[float, _rng(0.0, 3.0)] = Field(
+        0.0, description="the human hand's mass, carried by the arm [kg] (wrist: [kg·m²])"
+    )
+    delay: Annotated[float, _rng(0.0, 0.15)] = Field(
+        0.0, description="human response delay of the reflex share [s] (0-150 ms)"
+    )
     teaching_mode: bool = Field(
         False,
         description="bound the handle speed to 0.25 m/s (ISO/TS 15066 reduced speed); Panda only",
@@ -87,11 +98,19 @@ class ParamsUpdate(BaseModel):
     p: int | None = None
     dead_zone: Finite | None = None
     inner_loop: Literal["adaptive", "model_based"] | None = None
+    intent_policy: Literal["intent_robust", "intent"] | None = None
+    M_H: Finite | None = None
+    delay: Finite | None = None
     teaching_mode: bool | None = None
     ramp_s: Finite | None = None
 
 
-STRUCTURAL = frozenset({"robot", "p", "inner_loop", "teaching_mode"})
+STRUCTURAL = frozenset(
+    {"robot", "p", "inner_loop", "teaching_mode", "intent_policy", "M_H", "delay"}
+)
+# The live demo's reflex share of a delayed response (LimbParams.delayed_fraction):
+# about the largest reflex share of joint stiffness reported (Mirbagheri et al. 2000).
+LIVE_DELAYED_FRACTION = 0.4
 TEACHING_SPEED = 0.25  # [m/s] ISO/TS 15066 reduced speed for collaborative operation
 # The safety layer bounds the *reference* speed; the arm tracks it with a small lag and
 # overshoot (0.256 m/s measured at a 0.25 m/s bound, tests/test_reliability.py), so the

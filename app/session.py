@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 
 from hri_core.errors import ConfigError
+from hri_core.impedance import ImpedanceParams
 from hri_core.lane import Lane
 from hri_core.plants.base import PlantInfo
 from hri_core.run import axis_names
@@ -31,6 +32,7 @@ from hri_core.scenario import SCENARIO_DIR, Scenario, load_scenario, load_scenar
 
 from .live_params import (
     CONTINUOUS,
+    LIVE_DELAYED_FRACTION,
     STRUCTURAL,
     TEACHING_REFERENCE_SPEED,
     LiveParams,
@@ -58,6 +60,8 @@ def params_from_scenario(robot: str, sc: Scenario) -> LiveParams:
     s = sc.spec
     est = sc.build_lane_configs()["intent"].estimator
     return LiveParams(
+        M_H=max(s.limb.M_H) if s.limb.M_H else 0.0,
+        delay=s.limb.delay,
         robot=robot,  # type: ignore[arg-type]
         G_H=s.limb.G_H[0],
         C_H=s.limb.C_H[0],
@@ -123,11 +127,15 @@ class LiveSession(TelemetryReader):
         lanes: dict[str, Lane] = {}
         q0 = np.asarray(sc.spec.plant.q0, float) if sc.spec.plant.q0 is not None else None
         gen = self.generation + 1
-        for rest, cfg in sc.build_lane_configs().items():
-            alloc = self._lane_alloc(f"g{gen}-{rest}")
-            lane = Lane(rest, cfg, sc.make_plant(), capacity=self.capacity, alloc=alloc)
+        configs = sc.build_lane_configs()
+        # two arms: the left one runs the fixed-rest lane, the right one the chosen
+        # intention policy; the telemetry calls them "fixed" and "intent"
+        for slot, name in (("fixed", "fixed"), ("intent", params.intent_policy)):
+            alloc = self._lane_alloc(f"g{gen}-{slot}")
+            cfg = configs[name]
+            lane = Lane(name, cfg, sc.make_plant(), capacity=self.capacity, alloc=alloc)
             lane.reset(q0)
-            lanes[rest] = lane
+            lanes[slot] = lane
         self.lanes = lanes
         self.generation = gen
         first = lanes["fixed"]
@@ -391,14 +399,11 @@ class LiveSession(TelemetryReader):
         p = LiveParams.model_construct(**values)
         self.params = p
         nh = self.info.n_human
+        imp = ImpedanceParams((p.M_d,) * nh, (p.C_d,) * nh, (p.G_d,) * nh)
         for lane in self.lanes.values():
             lane.set_limb_gains(p.C_H, p.G_H)
-            from hri_core.impedance import ImpedanceParams
-
-            imp = ImpedanceParams((p.M_d,) * nh, (p.C_d,) * nh, (p.G_d,) * nh).gains()
-            lane.imp[:, :nh] = imp
-            lane.cfg[5] = lane.estimator.params.sign * p.alpha  # C_ALPHA
-            lane.cfg[6] = p.dead_zone  # C_DEAD
+            lane.set_impedance(imp)
+            lane.set_adaptation(p.alpha, p.dead_zone)
 
     # ------------------------------------------------------------------------ readers
     def latest(self) -> dict[str, Any]:
@@ -451,6 +456,9 @@ def _apply_params(data: dict[str, Any], p: LiveParams) -> dict[str, Any]:
     n = len(data["limb"]["G_H"])
     data["limb"]["G_H"] = [p.G_H] * n
     data["limb"]["C_H"] = [p.C_H] * n
+    data["limb"]["M_H"] = [p.M_H] * n
+    data["limb"]["delay"] = p.delay
+    data["limb"]["delayed_fraction"] = LIVE_DELAYED_FRACTION
     data["impedance"] = {"M_d": [p.M_d] * n, "C_d": [p.C_d] * n, "G_d": [p.G_d] * n}
     est = data.setdefault("estimator", {})
     est.pop("alpha_per_sample", None)

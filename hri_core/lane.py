@@ -37,6 +37,7 @@ from .rbfnn import Estimator, RbfParams
 from .rest_policy import (
     N_RP,
     N_STATE,
+    RP_DEAD,
     R_FIXED,
     REST_POLICIES,
     AssistParams,
@@ -748,6 +749,23 @@ class Lane:
         self._gains0[1] = c
         self._gains0[2] = g
         self._limb_const = False  # re-evaluated at the next step
+
+    def set_adaptation(self, alpha: float, dead_zone: float) -> None:
+        """Change the estimator's rate ``alpha: [position/(force·s)]`` (the robust policy
+        adapts at ``assist.gain_ratio`` times it) and ``dead_zone: [N]`` (live demo)."""
+        if not (math.isfinite(alpha) and alpha >= 0 and math.isfinite(dead_zone)):
+            raise ConfigError("alpha and dead_zone must be finite, alpha >= 0", key="estimator")
+        ratio = self.config.assist.gain_ratio if self.config.rest == "intent_robust" else 1.0
+        self.cfg[C_ALPHA] = self.estimator.params.sign * alpha * ratio
+        self.cfg[C_RP0 + RP_DEAD] = max(dead_zone, 0.0)
+
+    def set_impedance(self, imp: ImpedanceParams) -> None:
+        """Change the target impedance (7) on the human axes (live demo); the robust
+        policy's rest-point mass follows M_d (``assist.mass_ratio``)."""
+        if imp.n != self.layout.nh:
+            raise ConfigError(f"needs {self.layout.nh} axes", key="impedance")
+        self.imp[:, : self.layout.nh] = imp.gains()
+        self.estimator.assist_mass[:] = self.config.assist.mass_ratio * np.asarray(imp.M_d)
 
     def step(
         self,
