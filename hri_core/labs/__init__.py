@@ -3,13 +3,16 @@
 Five labs walk through Li & Ge (2014): the limb model and fixed-rest impedance (7)-(9),
 the update law (17)/(18), the design of the RBF network (11)-(12), the adaptive robust
 inner loop (28)-(29) and a recorded human in the loop. Each lab has a handout
-(``docs/labs/labN.md``), a starter file (``docs/labs/starters/``), hidden checks
-(:mod:`hri_core.labs.checks`) and a reference solution (``hri_core/labs/solutions/``).
+(``docs/labs/labN.md``), a starter file (``docs/labs/starters/``) and checks
+(:mod:`hri_core.labs.checks`). No reference solution ships here: reference solutions and
+the secret behind the graded draws live in an instructor pack outside the repository
+(:mod:`hri_core.labs.pack`).
 
-``hri lab list`` shows them; ``hri lab check N --file PATH`` grades a student's file (in
-a separate process with time limits, so an endless loop cannot hang the grader);
-``hri lab check N`` grades the reference solution. ``python -m hri_core.labs`` is the
-same command. Like the rest of ``hri_core`` this package never imports the web stack.
+``hri lab list`` shows them; ``hri lab check N --file PATH`` grades a student's file (run
+in a process of its own, reached only through :mod:`hri_core.labs.channel`);
+``hri lab batch`` grades a folder of submissions with a pack. ``python -m hri_core.labs``
+is the same command. Like the rest of ``hri_core`` this package never imports the web
+stack.
 """
 
 from __future__ import annotations
@@ -21,7 +24,6 @@ LABS_DIR = Path(__file__).resolve().parent
 REPO_ROOT = LABS_DIR.parent.parent
 DOCS_DIR = REPO_ROOT / "docs" / "labs"
 STARTERS_DIR = DOCS_DIR / "starters"
-SOLUTIONS_DIR = LABS_DIR / "solutions"
 
 
 @dataclass(frozen=True)
@@ -32,9 +34,10 @@ class LabInfo:
     title: str
     equations: str
     starter: str  # file name under docs/labs/starters/
-    solution: str | None  # file name under hri_core/labs/solutions/ (None: generated)
+    solution: str | None  # file name under PACK/solutions/ (None: generated)
     required: tuple[str, ...]  # names the submitted file must define
     kind: str = "python"  # "python" (a module) or "recording" (a CSV)
+    optional: tuple[str, ...] = ()  # names the checks read when the file defines them
 
     @property
     def handout(self) -> Path:
@@ -69,6 +72,7 @@ LABS: dict[int, LabInfo] = {
         "lab3_rbf.py",
         "lab3_rbf.py",
         ("P", "WIDTH", "input_scaling", "make_centers"),
+        optional=("NORMALIZED_BASIS",),
     ),
     4: LabInfo(
         4,
@@ -89,4 +93,4 @@ LABS: dict[int, LabInfo] = {
     ),
 }
 
-__all__ = ["DOCS_DIR", "LABS", "REPO_ROOT", "SOLUTIONS_DIR", "STARTERS_DIR", "LabInfo"]
+__all__ = ["DOCS_DIR", "LABS", "REPO_ROOT", "STARTERS_DIR", "LabInfo"]

@@ -20,6 +20,7 @@ from typing import Any
 
 from . import LABS, REPO_ROOT
 
+DURATION_HELP = "length of the grader's simulated runs [s] (default 4; HRI_LAB_QUICK=1: 2)"
 DEFAULT_KEYS = (
     "rms_force",
     "peak_abs_force",
@@ -45,18 +46,65 @@ def cmd_list(args: argparse.Namespace) -> int:
         )
     print()
     print("handouts: docs/labs/lab1.md … lab5.md (in the browser: /static/labs/ of `hri serve`)")
-    print("grade:    hri lab check N --file YOUR_FILE   (without --file: the reference solution)")
+    print("grade:    hri lab check N --file YOUR_FILE   (a self-check; the grade comes from")
+    print("          your instructor's pack: hri lab batch N FOLDER --pack PACK --out OUT)")
     return 0
 
 
+def _pack(args: argparse.Namespace) -> Any:
+    from .pack import load_pack
+
+    return load_pack(args.pack) if getattr(args, "pack", None) else None
+
+
 def cmd_check(args: argparse.Namespace) -> int:
+    from .errors import BadInput
     from .grader import grade
 
     try:
-        return grade(args.n, args.file, args.duration, in_process=args.in_process)
+        pack = _pack(args)
+        if pack is not None and args.seed is not None:
+            raise BadInput("--seed and --pack exclude each other (a graded run draws its own)")
+        return grade(args.n, args.file, args.duration, pack=pack, seed=args.seed,
+                     nonce=args.nonce)  # fmt: skip
+    except BadInput as exc:
+        print(f"error: {exc}")
+        return 2
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+
+
+def cmd_batch(args: argparse.Namespace) -> int:
+    from .batch import run_batch
+    from .errors import BadInput
+
+    try:
+        pack = _pack(args)
+        if pack is None:
+            raise BadInput("batch grading needs --pack DIR (hri lab pack init DIR)")
+        run_batch(args.n, Path(args.folder), pack, Path(args.out), args.duration, args.nonce)
+    except BadInput as exc:
+        print(f"error: {exc}")
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+def cmd_pack_init(args: argparse.Namespace) -> int:
+    from .errors import BadInput
+    from .pack import init_pack
+
+    try:
+        pack = init_pack(Path(args.dir), Path(args.solutions) if args.solutions else None)
+    except BadInput as exc:
+        print(f"error: {exc}")
+        return 2
+    print(f"wrote {pack.root / 'pack.toml'} (a fresh secret; keep the folder private)")
+    print(f"reference solutions go in {pack.root / 'solutions'}")
+    return 0
 
 
 def _fmt(v: Any) -> str:
@@ -129,30 +177,46 @@ def add_lab_parser(subparsers: Any) -> argparse.ArgumentParser:
         help="teaching labs: list them, grade a submission (hri lab check N --file F)",
         description="Teaching labs for Li & Ge (2014) with an autograder (docs/labs/).",
     )
-    sub = lab.add_subparsers(dest="lab_cmd", required=True, metavar="{list,check,compare}")
+    sub = lab.add_subparsers(
+        dest="lab_cmd", required=True, metavar="{list,check,batch,pack,compare}"
+    )
     ls = sub.add_parser("list", help="the labs, their handouts and starter files")
     ls.set_defaults(fn=_quiet_pipe(cmd_list))
     ck = sub.add_parser(
         "check",
-        help="grade a lab: your file with --file, else the reference solution",
-        description="Run lab N's hidden checks on your file (or on the reference solution "
-        "when --file is not given). Exit code 0: all pass, 1: some fail, 2: bad input.",
+        help="check a lab: your file with --file (with --pack: graded)",
+        description="Run lab N's checks on your file. Without --pack this is a self-check "
+        "on public draws (--seed S: practice on a draw you choose); with an instructor "
+        "pack it is graded on hidden draws, and without --file it grades the pack's "
+        "reference solution. Exit code 0: all pass, 1: some fail, 2: bad input.",
     )
     ck.add_argument("n", type=int, metavar="N", help="lab number (1-5)")
     ck.add_argument("--file", metavar="PATH", help="your solution (lab 5: your recording CSV)")
-    ck.add_argument(
-        "--duration",
-        type=float,
-        metavar="S",
-        help="length of the grader's simulated runs [s] (default 4; HRI_LAB_QUICK=1: 2)",
-    )
-    ck.add_argument(
-        "--in-process",
-        action="store_true",
-        help="run the checks in this process (faster; for instructors and tests — a "
-        "hanging submission is then stopped only by the per-check time limit)",
-    )
+    ck.add_argument("--duration", type=float, metavar="S", help=DURATION_HELP)
+    ck.add_argument("--seed", type=int, metavar="S", help="practice on a draw you choose")
+    ck.add_argument("--pack", metavar="DIR", help="an instructor pack: a graded run")
+    ck.add_argument("--nonce", metavar="HEX", help="replay a graded run's draws (with --pack)")
     ck.set_defaults(fn=_quiet_pipe(cmd_check))
+    bt = sub.add_parser(
+        "batch",
+        help="instructors: grade a folder of submissions into scores.csv and results.json",
+        description="Grade every submission in FOLDER (files, or one sub-folder per "
+        "student) with the pack's hidden draws; write OUT/scores.csv, OUT/results.json "
+        "and OUT/results/<submission>.json (Gradescope's format).",
+    )
+    bt.add_argument("n", type=int, metavar="N", help="lab number (1-5)")
+    bt.add_argument("folder", metavar="FOLDER", help="the submissions")
+    bt.add_argument("--pack", metavar="DIR", required=True, help="the instructor pack")
+    bt.add_argument("--out", metavar="OUT", required=True, help="folder for the score table")
+    bt.add_argument("--duration", type=float, metavar="S", help=DURATION_HELP)
+    bt.add_argument("--nonce", metavar="HEX", help="replay the draws of an earlier batch")
+    bt.set_defaults(fn=_quiet_pipe(cmd_batch))
+    pk = sub.add_parser("pack", help="instructors: create an instructor pack")
+    pks = pk.add_subparsers(dest="pack_cmd", required=True, metavar="{init}")
+    pi = pks.add_parser("init", help="a new pack folder with a fresh secret")
+    pi.add_argument("dir", metavar="DIR", help="the folder to create (keep it private)")
+    pi.add_argument("--solutions", metavar="SRC", help="copy reference solutions from SRC")
+    pi.set_defaults(fn=_quiet_pipe(cmd_pack_init))
     cp = sub.add_parser(
         "compare",
         help="a table of metrics from the summary.json of several `hri run --out` folders",

@@ -12,7 +12,8 @@ import numpy as np
 from ..run import run_scenario
 from ..scenario import SCENARIO_DIR, Scenario, load_scenario_data
 from ..telemetry import RunResult
-from .grader import CheckFailed
+from .channel import Foreign
+from .errors import CheckFailed
 
 _BASE_CACHE: dict[str, dict[str, Any]] = {}
 
@@ -97,6 +98,11 @@ def as_array(value: Any, shape: tuple[int, ...], what: str) -> np.ndarray:
     scalar), or a failed check that says what came back."""
     if value is None:
         raise CheckFailed(f"{what} returned None", "end the function with `return ...`")
+    if isinstance(value, Foreign):
+        raise CheckFailed(
+            f"{what} returned {value.type_name}, not numbers",
+            f"return a numpy array of shape {shape}",
+        )
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):

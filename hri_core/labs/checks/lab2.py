@@ -12,7 +12,6 @@ exactly when the function is right).
 
 from __future__ import annotations
 
-import inspect
 from typing import Any
 
 import numpy as np
@@ -69,19 +68,18 @@ def _call(ctx: Context, W: np.ndarray, S: np.ndarray, f: float, alpha: float, dt
 
 
 def check_signature(ctx: Context) -> str:
-    fn = ctx.attr("update_weights")
-    try:
-        sig = inspect.signature(fn)
-    except (TypeError, ValueError):
+    assert ctx.sub is not None
+    params = ctx.sub.params("update_weights")
+    if params is None:
         return "signature not inspectable; accepted"
-    p = sig.parameters.get("dead_zone")
+    p = next((q for q in params if q.name == "dead_zone"), None)
     if p is None:
         raise CheckFailed(
             "update_weights has no parameter dead_zone",
             "add it as an optional last parameter: def update_weights(W, S, f, alpha, dt, "
             "dead_zone=0.0) (Remark 5)",
         )
-    if p.default is inspect.Parameter.empty or p.default != 0:
+    if not p.has_default or isinstance(p.default, bool) or p.default != 0:
         raise CheckFailed(
             f"dead_zone has default {p.default!r}",
             "give it the default 0.0: without a dead zone the adaptation never pauses",

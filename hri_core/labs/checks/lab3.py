@@ -75,7 +75,7 @@ class _Guarded:
         self._ctx = ctx
 
     def __getattr__(self, name: str) -> Any:
-        if not hasattr(self._ctx.module, name):
+        if name.startswith("_") or not self._ctx.has(name):
             raise AttributeError(name)
         if name in ("input_scaling", "make_centers"):
             return self._ctx.fn(name)

@@ -169,7 +169,7 @@ FORMAT = "header and numbers"
 TIME = "time strictly increasing, no long gaps"
 WORKSPACE = "inside the robot's workspace"
 CHECKS = [
-    Check(FORMAT, check_format),
+    Check(FORMAT, check_format, drawn=False),
     Check(TIME, check_time, (FORMAT,)),
     Check(f"at least {MIN_LENGTH:g} s long", check_length, (FORMAT,)),
     Check("plausible speeds and a real movement", check_motion, (TIME,)),

@@ -1,1 +1,0 @@
-"""Reference solutions of the labs (``hri lab check N`` without ``--file`` grades them)."""
