@@ -23,24 +23,27 @@ from ..common import as_array, build, fmt, rms, wrist_data
 from ..grader import Check, CheckFailed, Context
 
 SIGN_HINT = (
-    "your update has the sign of eq. (17) as printed (Ŵ̇ = −α f S). (14)-(15) "
-    "differentiate f with respect to the true x_Hd, but the robot only changes f through "
-    "its own motion toward x̂_Hd: ∂f/∂x̂_Hd ≈ ∂f/∂x = −G_H (eq. 9). Steepest descent of "
-    "E = ½ f² through what the robot controls gives Ŵ̇ = +α f S: a human pulling ahead "
-    "(f > 0) must raise x̂_Hd"
+    "your update has the sign of eq. (17) as printed. (14)-(15) differentiate f with "
+    "respect to the true x_Hd, but the robot changes f only through its own motion toward "
+    "x̂_Hd: work out ∂f/∂x̂_Hd from eq. (9) and redo the steepest descent of E = ½ f². "
+    "Check the result: when the human pulls ahead (f > 0), which way must x̂_Hd move?"
 )
 NO_DT_HINT = (
     "your step is 1/dt times too large (1000× at 1 kHz): α is a rate per second "
-    "[position/(force·s)], and one sample of (18) adds dt·α·f·S. A per-sample α (the "
-    "paper's 0.01) is α_SI·dt; here α is given per second"
+    "[position/(force·s)], and (18) integrates over time — how much time does one sample "
+    "cover? (The paper's α = 0.01 is a per-sample value; here α is given per second.)"
 )
 DIV_DT_HINT = (
-    "your step is 1/dt² too large: you divided by dt. α is per second, so one sample "
-    "adds α·f·S·dt (multiply by dt)"
+    "your step is 1/dt² too large: dt ended up in the denominator. (18) integrates a rate "
+    "per second over one sample"
 )
 DT2_HINT = (
-    "your step is dt times too small: dt appears twice. α is already per second; "
-    "multiply by dt once (do not also convert α to a per-sample value)"
+    "your step is dt times too small: dt appears twice. α is already per second; convert "
+    "it to one sample only once"
+)
+TINY_HINT = (
+    "with dead_zone = 0 the adaptation never pauses: is there a threshold, a rounding or a "
+    "clipping of f of your own in the update? Only the dead_zone argument may stop it"
 )
 CANDIDATES = (
     ("ok", lambda dt: 1.0, ""),
@@ -121,13 +124,14 @@ def check_step(ctx: Context) -> str:
                 "with the default dead_zone = 0 the update never pauses; compare |f| (not "
                 "f) with the dead zone: a negative force must adapt too"
                 if f < 0
-                else "Ŵ(t + dt) = Ŵ(t) + dt·α·f·S (eq. 17/18 with the derived sign)",
+                else "with the default dead_zone = 0 the update never pauses: what does "
+                "(18) add over one sample?",
             )
         if abs(abs(cos) - 1.0) > 1e-9:
             raise CheckFailed(
                 f"your change of Ŵ does not point along S(r) (cosine {cos:.4f})",
-                "eq. (17): Ŵ̇ = α f S(r) — every weight moves in proportion to its basis "
-                "value s_k(r); it does not depend on Ŵ itself",
+                "in eq. (17) every weight moves in proportion to its own basis value s_k(r); "
+                "does your step depend on Ŵ itself?",
             )
     ratios = [(dt, float(got @ want) / float(want @ want)) for dt, _, _, got, want in trials]
     for name, k_of, hint in CANDIDATES:
@@ -142,9 +146,37 @@ def check_step(ctx: Context) -> str:
     ctx.state["diagnosis"] = "other"
     raise CheckFailed(
         f"your ΔŴ is {ks} × dt·α·f·S",
-        "it should be exactly 1: Ŵ(t + dt) = Ŵ(t) + dt·α·f·S. Does it scale with f and α "
-        "linearly, with f's sign?",
+        "it should be exactly 1 at every dt. Does your step scale linearly with f, α and "
+        "dt, and keep f's sign?",
     )
+
+
+TINY_FORCES = (1e-4, -3e-3, 0.0199, -0.049, 0.3, 7.0, -40.0)  # [force unit]
+
+
+def check_all_forces(ctx: Context) -> str:
+    """Every |f| > 0 adapts, linearly in f, when dead_zone = 0: a hidden threshold or a
+    clipping of f is found at any run length."""
+    rng = ctx.rng("all_forces")
+    p, dt, alpha = 10, 1e-3, float(rng.uniform(2.0, 20.0))
+    W, S = rng.normal(0, 1, p), rng.uniform(0.05, 1, p)
+    ks = []
+    for f in TINY_FORCES:
+        f = f * float(rng.uniform(0.9, 1.0))
+        want = dt * alpha * f * S
+        got = _call(ctx, W, S, f, alpha, dt) - W
+        if np.allclose(got, 0.0, rtol=0, atol=1e-18):
+            raise CheckFailed(f"with f = {f:.3g} and dead_zone = 0 the weights did not change",
+                              TINY_HINT)  # fmt: skip
+        k = float(got @ want) / float(want @ want)
+        ks.append(k)
+        if abs(k - 1.0) > 1e-6:
+            raise CheckFailed(
+                f"with f = {f:.3g} your ΔŴ is {k:.4g} × dt·α·f·S (exactly 1 at the forces "
+                "of the check above)",
+                TINY_HINT,
+            )
+    return f"adapts at every |f| from {min(map(abs, TINY_FORCES)):g} to {max(map(abs, TINY_FORCES)):g}"
 
 
 def check_dead_zone(ctx: Context) -> str:
@@ -166,7 +198,7 @@ def check_dead_zone(ctx: Context) -> str:
                 "Remark 5: the adaptation is switched off while |f| < dead_zone; return Ŵ "
                 "unchanged then",
             )
-    for f in (0.5, -0.5, -2.0):
+    for f in (0.5, -0.5, -2.0, 0.301):
         got = _call(ctx, W, S, f, alpha, dt, dead_zone=dz)
         if np.allclose(got, W, rtol=0, atol=1e-15):
             hint = (
@@ -424,13 +456,15 @@ def check_wrist_loop(ctx: Context) -> str:
 
 
 RETURNS = "returns the new weights"
+STEP = "direction and size of one step (random p, f, α, dt)"
 DEAD_ZONE = "dead zone (Remark 5)"
 CHECKS = [
     Check("signature with the optional dead_zone", check_signature),
     Check(RETURNS, check_returns),
-    Check("direction and size of one step (random p, f, α, dt)", check_step, (RETURNS,)),
+    Check(STEP, check_step, (RETURNS,)),
+    Check("every force adapts when dead_zone = 0 (tiny to large |f|)", check_all_forces, (STEP,)),
     Check(DEAD_ZONE, check_dead_zone, (RETURNS, "signature with the optional dead_zone")),
     Check("ideal 1-DOF closed loop", check_ideal_loop, (RETURNS,)),
-    Check("ideal loop with a dead zone", check_ideal_dead_zone, (DEAD_ZONE,)),
+    Check("ideal loop with a dead zone", check_ideal_dead_zone, (DEAD_ZONE, STEP)),
     Check("the simulated wrist with your update", check_wrist_loop, (RETURNS,)),
 ]

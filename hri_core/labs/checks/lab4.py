@@ -21,6 +21,10 @@ import numpy as np
 
 from ...controllers import AdaptiveParams, adaptive_torque
 from ...errors import ConfigError
+from ...impedance import impedance_reference
+from ...limb import limb_force
+from ...run import build_lanes
+from ...schedules import schedule_value
 from ..common import as_array, build, fmt, run, wrist_data
 from ..grader import Check, CheckFailed, Context
 
@@ -160,6 +164,129 @@ def check_phi_singular(ctx: Context) -> str:
     return _phi_case(ctx, ["near-singular 3×3"])
 
 
+FINITE_HINT = (
+    "φ must stay finite for every input: at rest (q̇ = 0, ẋ_r = 0, ẍ_r = 0) and at a "
+    "singular J. The damped pseudo-inverse Jᵀ(J Jᵀ + λ²I)⁻¹ exists for every J, and the "
+    "norms in (38) are simply 0 for zero vectors — nothing in (38) divides by a norm"
+)
+
+
+def _edge_cases() -> list[tuple[str, tuple[np.ndarray, ...]]]:
+    z1, z3, z6, z7 = np.zeros(1), np.zeros(3), np.zeros(6), np.zeros(7)
+    rank1 = np.outer([1.0, -2.0, 0.5], [0.3, 0.1, -1.0])
+    J6 = np.zeros((6, 7))
+    J6[0, 0] = J6[1, 1] = J6[2, 2] = 0.7  # a posture that lost three task directions
+    return [
+        ("1-DOF at rest", (np.ones((1, 1)), np.zeros((1, 1)), z1, z1, z1)),
+        ("3×3 at rest", (np.eye(3), np.zeros((3, 3)), z3, z3, z3)),
+        ("J = 0 (1-DOF)", (np.zeros((1, 1)), np.zeros((1, 1)), np.ones(1), np.ones(1),
+                           np.ones(1))),
+        ("exactly singular 3×3 (rank 1)", (rank1, np.eye(3), np.ones(3), np.ones(3),
+                                           -np.ones(3))),
+        ("6×7 of rank 3, at rest", (J6, np.zeros((6, 7)), z7, z6, z6)),
+        ("6×7 of rank 3, moving", (J6, 0.1 * np.ones((6, 7)), np.ones(7), np.ones(6),
+                                   np.ones(6))),
+    ]  # fmt: skip
+
+
+def check_phi_edges(ctx: Context) -> str:
+    phi_fn = ctx.fn("phi")
+    for name, (J, Jd, qd, xr, xrr) in _edge_cases():
+        want = reference_phi(J, Jd, qd, xr, xrr)
+        try:
+            got = as_array(phi_fn(J, Jd, qd, xr, xrr), (4,), "phi")
+        except CheckFailed as exc:
+            if "NaN" in exc.detail:
+                raise CheckFailed(f"{name}: {exc.detail}", FINITE_HINT) from None
+            raise
+        bad = [j for j in range(4) if abs(got[j] - want[j]) > 1e-6 * max(abs(want[j]), 1e-9)]
+        if bad:
+            comps = ", ".join(f"φ_{j + 1} = {fmt(got[j])} (expected {fmt(want[j])})" for j in bad)
+            raise CheckFailed(f"{name}: {comps}", FINITE_HINT)
+    return "finite and right at rest, for J = 0 and at exactly singular Jacobians"
+
+
+def _python_loop(ctx: Context, phi_fn: Callable[..., Any]) -> dict[str, Any]:
+    """A closed-loop wrist run (fixed rest x_d = x0) whose inner loop (28)-(29) takes
+    φ from ``phi_fn`` every step; the plant, limb and impedance reference are the
+    simulator's own. The run starts and ends at rest, where ẋ_r = ẍ_r = q̇ = 0."""
+    d = wrist_data(ctx.duration, ctx.rng("closed_loop"))
+    d["controller"]["theta0"] = [0.3] * 4
+    d["controller"]["sigma"] = {"kind": "constant", "v0": 5.0}
+    d["controller"]["a"] = {"kind": "constant", "v0": 1.0}
+    sc = build(d)
+    steps = max(1, round(sc.duration / sc.dt))
+    lane = build_lanes(sc, 1)["fixed"]
+    plant, dt = lane.plant, sc.dt
+    x0 = np.asarray(lane.x0, float).copy()
+    t = np.arange(steps) * dt
+    x_Hd = np.ascontiguousarray(sc.intention(tuple(x0)).sample(t))
+    P, K, theta = lane.P, lane.K, lane.theta0.copy()
+    tau_lim = float(plant.info.tau_limit[0])
+    f, f_l = np.zeros(1), np.zeros(1)
+    z, xr, xrr = np.zeros(1), np.zeros(1), np.zeros(1)
+    xs, taus = np.full(steps, np.nan), np.full(steps, np.nan)
+    for k in range(steps):
+        q, _, J, Jd = plant.kinematics()
+        qd = plant.qd.copy()
+        x = q.copy()
+        limb_force(lane.limb_gains, x_Hd[k], x, qd, plant.handle_acceleration(),
+                   lane.config.limb.force_cap, f)  # fmt: skip
+        impedance_reference(lane.imp, dt, x - x0, qd, np.zeros(1), np.zeros(1), f, f_l, z, xr,
+                            xrr)  # fmt: skip
+        at_rest = float(np.max(np.abs(np.concatenate([qd, xr, xrr])))) < 1e-12
+        try:
+            phi = as_array(phi_fn(J.copy(), Jd.copy(), qd, xr.copy(), xrr.copy()), (4,), "phi")
+        except CheckFailed as exc:
+            where = " (at rest: q̇ = ẋ_r = ẍ_r = 0)" if at_rest else ""
+            raise CheckFailed(f"at t = {t[k]:.3f} s of a closed-loop wrist run{where}: "
+                              f"{exc.detail}", FINITE_HINT) from None  # fmt: skip
+        nz = float(np.linalg.norm(z))
+        a_t = schedule_value(P[4], P[5], P[6], float(t[k]))
+        s_t = schedule_value(P[7], P[8], P[9], float(t[k]))
+        robust = 0.0
+        for j in range(4):
+            den = phi[j] * nz + s_t
+            if den > 0.0:
+                robust += theta[j] * phi[j] ** 2 / den
+                theta[j] += dt * (-a_t * theta[j] + P[j] * phi[j] ** 2 * nz * nz / den)
+            else:
+                theta[j] += dt * (-a_t * theta[j])
+            theta[j] = max(theta[j], 0.0)
+        robust = min(robust, P[14])
+        u = -K * z - robust * z - f
+        tau = np.clip(J.T @ u, -tau_lim, tau_lim)
+        plant.step(tau, f)
+        xs[k], taus[k] = float(plant.q[0]), float(tau[0])
+        if not np.isfinite(xs[k]):
+            break
+    return {"x": xs, "tau": taus, "t": t}
+
+
+def check_phi_closed_loop(ctx: Context) -> str:
+    mine = _python_loop(ctx, ctx.fn("phi"))
+    ref = _python_loop(ctx, reference_phi)
+    if not np.all(np.isfinite(mine["x"])):
+        k = int(np.flatnonzero(~np.isfinite(mine["x"]))[0])
+        raise CheckFailed(f"the closed-loop wrist run with your φ blew up at t = "
+                          f"{mine['t'][k]:.3f} s", FINITE_HINT)  # fmt: skip
+    dx = float(np.max(np.abs(mine["x"] - ref["x"])))
+    dtau = float(np.max(np.abs(mine["tau"] - ref["tau"])))
+    if dx > 1e-6 or dtau > 1e-6 * max(1.0, float(np.max(np.abs(ref["tau"])))):
+        k = int(np.argmax(np.abs(mine["tau"] - ref["tau"])))
+        raise CheckFailed(
+            f"in a closed-loop wrist run your φ drives the arm elsewhere: up to {fmt(dx)} rad "
+            f"and {fmt(dtau)} N·m from the run with the controller's own φ (largest at t = "
+            f"{mine['t'][k]:.3f} s)",
+            "your φ agrees on the random inputs but not on the states of a real run: "
+            "look at small and zero ‖z‖, ẋ_r and q̇ (at rest and when the human lets go)",
+        )
+    return (
+        f"a {ctx.duration:g} s closed-loop wrist run (from rest, back to rest) with your φ "
+        f"matches the controller's own to {fmt(dx)} rad"
+    )
+
+
 def _schedules(ctx: Context) -> tuple[dict[str, Any], dict[str, Any]]:
     out = []
     for name in ("SIGMA", "A"):
@@ -237,10 +364,14 @@ def check_chattering(ctx: Context) -> str:
     return desc
 
 
+PHI_EDGES = "φ at rest, for J = 0 and at exactly singular Jacobians"
 CHECKS = [
     Check("φ_1..φ_4 on 1-DOF and 3×3 Jacobians", check_phi_small),
     Check("φ_1..φ_4 on a Panda-sized 6×7 Jacobian", check_phi_panda),
     Check("φ_1..φ_4 near a singularity (damped J⁺)", check_phi_singular),
+    Check(PHI_EDGES, check_phi_edges, drawn=False),
+    Check("your φ inside a closed-loop wrist run", check_phi_closed_loop,
+          ("φ_1..φ_4 on 1-DOF and 3×3 Jacobians",)),
     Check("σ_j(t), a_j(t) schedules validate", check_schedules_validate),
     Check("no chattering, impedance error near the model-based loop", check_chattering,
           ("σ_j(t), a_j(t) schedules validate",)),
