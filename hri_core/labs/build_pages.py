@@ -60,8 +60,14 @@ def _slug(text: str) -> str:
     return re.sub(r"[\s_]+", "-", s).strip("-")
 
 
-def md_to_html(md: str) -> tuple[str, str]:
-    """(title, body HTML) of a handout."""
+class PageError(ValueError):
+    """Markdown that would not render as its author meant (names the file and line)."""
+
+
+def md_to_html(md: str, source: str = "<handout>") -> tuple[str, str]:
+    """(title, body HTML) of a handout. :class:`PageError` for a pipe table without a
+    ``|---|`` row or with an empty header — in the handouts that is always a wrapped
+    paragraph whose line happens to start with ``|`` (e.g. ``|f| < ...``)."""
     lines = md.splitlines()
     out: list[str] = []
     title = ""
@@ -95,9 +101,17 @@ def md_to_html(md: str) -> tuple[str, str]:
             continue
         if line.lstrip().startswith("|"):
             rows = []
+            start = i
             while i < len(lines) and lines[i].lstrip().startswith("|"):
                 rows.append([c.strip() for c in lines[i].strip().strip("|").split("|")])
                 i += 1
+            sep = len(rows) >= 2 and all(re.fullmatch(r":?-+:?", c) for c in rows[1])
+            if not sep or not any(rows[0]) or not all(rows[0]):
+                raise PageError(
+                    f"{source}:{start + 1}: {lines[start].strip()[:50]!r} renders as a table "
+                    "with an empty header (no |---| row or an empty cell): reflow the "
+                    "paragraph so no line starts with '|', or write a full table"
+                )
             head, body = (
                 rows[0],
                 [r for r in rows[1:] if not all(re.fullmatch(r":?-+:?", c) for c in r)],
@@ -172,9 +186,11 @@ def render_all(docs: Path = DOCS_DIR) -> dict[str, str]:
     pages = {}
     for lab in LABS.values():
         src = docs / f"lab{lab.number}.md"
-        title, body = md_to_html(src.read_text(encoding="utf-8"))
+        title, body = md_to_html(src.read_text(encoding="utf-8"), f"docs/labs/lab{lab.number}.md")
         pages[f"lab{lab.number}.html"] = page(title, body, f"docs/labs/lab{lab.number}.md")
-    title, body = md_to_html((docs / "README.md").read_text(encoding="utf-8"))
+    title, body = md_to_html(
+        (docs / "README.md").read_text(encoding="utf-8"), "docs/labs/README.md"
+    )
     pages["index.html"] = page(title, body, "docs/labs/README.md")
     return pages
 
@@ -188,7 +204,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--check", action="store_true", help="only report pages that differ")
     args = ap.parse_args(argv)
     out = Path(args.out)
-    pages = render_all()
+    try:
+        pages = render_all()
+    except PageError as exc:
+        print(f"error: {exc}")
+        return 2
     if args.check:
         stale = [
             n

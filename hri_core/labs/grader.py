@@ -256,11 +256,13 @@ def _run_once(ctx: Context, check: Check, limit: float) -> tuple[str, str, str]:
     except Exception as exc:  # an unexpected failure: report it, keep going
         if os.environ.get("HRI_LAB_DEBUG"):
             traceback.print_exc()
-        return (
-            "fail",
-            f"the check could not use your result: {type(exc).__name__}: {exc}",
-            "return plain numbers / numpy arrays of the documented shape",
+        hint = (
+            "return plain numbers / numpy arrays of the documented shape"
+            if ctx.info.kind == "python"
+            else "keep to the exact header and plain comma-separated numbers of a recording "
+            "made by hri serve"
         )
+        return "fail", f"the check could not use your input: {type(exc).__name__}: {exc}", hint
     finally:
         if ctx.sub is not None:
             ctx.sub.deadline = float("inf")

@@ -50,8 +50,33 @@ def read_header(path: Path) -> tuple[str, ...]:
     return tuple(c.strip() for c in first.strip().split(","))
 
 
+HEADERS_TEXT = ",".join(PANDA_HEADER) + " (Panda) or " + ",".join(WRIST_HEADER) + " (wrist)"
+
+
+def _check_raw_header(path: Path) -> None:
+    """A byte-order mark or spaces around the column names: the replay reads the header
+    exactly, so say which it is."""
+    raw = path.read_bytes()[:4096]
+    if raw.startswith(b"\xef\xbb\xbf"):
+        raise RecordingError(
+            "the file starts with a UTF-8 byte-order mark (BOM, shown as \\ufeff) before "
+            "the header",
+            "Excel's \"CSV UTF-8\" adds it; save as plain \"CSV (comma delimited)\", or "
+            "delete the invisible first character in a text editor",
+        )
+    first = raw.split(b"\n", 1)[0].rstrip(b"\r").decode("utf-8", "replace")
+    cells = first.split(",")
+    spaced = [c for c in cells if c != c.strip()]
+    if spaced and tuple(c.strip() for c in cells) in (PANDA_HEADER, WRIST_HEADER):
+        raise RecordingError(
+            f"the header {first!r} has spaces around the column name {spaced[0]!r}",
+            f"write the header without spaces: {HEADERS_TEXT}",
+        )
+
+
 def read_recording(path: Path) -> RecordingData:
     """Parse a recording; raise :class:`RecordingError` naming the first bad line."""
+    _check_raw_header(path)
     header = read_header(path)
     if header not in (PANDA_HEADER, WRIST_HEADER):
         try:

@@ -8,10 +8,12 @@ telemetry.csv, figures) were written.
 from __future__ import annotations
 
 import tempfile
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
+from ...errors import ConfigError
 from ...scenario import replay_scenario
 from ..common import base_data, fmt
 from ..grader import Check, CheckFailed, Context
@@ -21,8 +23,14 @@ MIN_LENGTH = 3.0  # [s]
 MAX_GAP = 0.25  # [s]
 MAX_SPEED = {"panda": 2.0, "wrist": 15.0}  # [m/s], [rad/s] a hand, not a teleport
 MIN_MOVE = {"panda": 0.02, "wrist": 0.05}  # [m], [rad]
+MAX_JITTER = {"panda": 0.002, "wrist": 0.01}  # [m], [rad] one sample beyond MAX_SPEED·Δt
+MAX_START = {"panda": 0.05, "wrist": 0.1}  # [m], [rad] from the handle's start
 UNIT = {"panda": "m", "wrist": "rad"}
 DEFAULT_REPLAY = 10.0  # [s] replayed when --duration is not given
+REPLAY_HINT = (
+    "the file passed the format checks above but the replay reads it differently: keep to "
+    "the exact header of hri serve's Record button and plain comma-separated numbers"
+)
 
 
 def _rec(ctx: Context) -> RecordingData:
@@ -77,6 +85,17 @@ def check_length(ctx: Context) -> str:
 def check_motion(ctx: Context) -> str:
     rec = _rec(ctx)
     u = UNIT[rec.robot]
+    steps = np.linalg.norm(np.diff(rec.x, axis=0), axis=1)
+    allowed = MAX_SPEED[rec.robot] * np.diff(rec.t) + MAX_JITTER[rec.robot]
+    if steps.size and np.any(steps > allowed):
+        i = int(np.argmax(steps - allowed))
+        raise CheckFailed(
+            f"the target jumps {fmt(steps[i])} {u} in one sample at t = {rec.t[i + 1]:.4g} s "
+            f"(line {i + 3}; at most {fmt(allowed[i])} {u} in {fmt(rec.t[i + 1] - rec.t[i])} s)",
+            f"a hand moves at most ~{MAX_SPEED[rec.robot]:g} {u}/s, so consecutive samples lie "
+            "close together; a jump means rows were cut out or two recordings were joined. "
+            "The robot would be yanked toward the new target in one millisecond",
+        )
     # speed over windows of >= 20 ms (a 1 kHz recording would amplify rounding noise)
     step = max(1, round(0.02 / max(float(np.median(np.diff(rec.t))), 1e-6)))
     dx = np.linalg.norm(rec.x[step:] - rec.x[:-step], axis=1)
@@ -97,6 +116,28 @@ def check_motion(ctx: Context) -> str:
             "while recording",
         )
     return f"moves up to {fmt(moved)} {u} from the start, at most {fmt(speed)} {u}/s"
+
+
+def check_start(ctx: Context) -> str:
+    rec = _rec(ctx)
+    from ...run import build_lanes
+
+    try:
+        sc = replay_scenario(ctx.path, overrides=["duration=0.01"])
+    except (ConfigError, ValueError) as exc:
+        raise CheckFailed(f"the replay cannot read this recording: {exc}", REPLAY_HINT) from None
+    x0 = np.asarray(build_lanes(sc, 1)["fixed"].x0, float)
+    gap = float(np.linalg.norm(rec.x[0] - x0))
+    u = UNIT[rec.robot]
+    if gap > MAX_START[rec.robot]:
+        raise CheckFailed(
+            f"the recording starts {fmt(gap)} {u} from the handle (first target "
+            f"{np.round(rec.x[0], 3).tolist()}, handle at {np.round(x0, 3).tolist()})",
+            f"start recording with the hand on the handle, where the robot rests (within "
+            f"{MAX_START[rec.robot]:g} {u}): a first target far away is a spring stretched "
+            "at t = 0, a huge force in the first millisecond",
+        )
+    return f"starts {fmt(gap)} {u} from the handle"
 
 
 def check_workspace(ctx: Context) -> str:
@@ -132,7 +173,10 @@ def check_replay(ctx: Context) -> str:
     with tempfile.TemporaryDirectory(prefix="hri_lab5_") as tmp:
         from ...run import run_scenario
 
-        sc = replay_scenario(ctx.path, overrides=[f"duration={replay!r}"])
+        try:
+            sc = replay_scenario(ctx.path, overrides=[f"duration={replay!r}"])
+        except (ConfigError, ValueError) as exc:
+            raise CheckFailed(f"the replay cannot read this recording: {exc}", REPLAY_HINT) from None
         res = run_scenario(sc)
         summary = res.write(Path(tmp))
         files = ["summary.json", "telemetry.csv", *summary.get("figures", [])]
@@ -168,11 +212,16 @@ def check_replay(ctx: Context) -> str:
 FORMAT = "header and numbers"
 TIME = "time strictly increasing, no long gaps"
 WORKSPACE = "inside the robot's workspace"
+START = "starts at the handle"
+MOTION = "plausible speeds, no jumps, a real movement"
 CHECKS = [
-    Check(FORMAT, check_format, drawn=False),
+    Check(FORMAT, check_format),
     Check(TIME, check_time, (FORMAT,)),
     Check(f"at least {MIN_LENGTH:g} s long", check_length, (FORMAT,)),
-    Check("plausible speeds and a real movement", check_motion, (TIME,)),
+    Check(MOTION, check_motion, (TIME,)),
     Check(WORKSPACE, check_workspace, (FORMAT,)),
-    Check("replay headless: both lanes ran, outputs written", check_replay, (TIME, WORKSPACE)),
+    Check(START, check_start, (FORMAT,)),
+    Check("replay headless: both lanes ran, outputs written", check_replay,
+          (TIME, WORKSPACE, START, MOTION)),
 ]
+CHECKS = [replace(c, drawn=False) for c in CHECKS]  # a recording has no hidden draws
