@@ -32,12 +32,13 @@ from pathlib import Path
 
 import pytest
 
-from hri_core.labs import DOCS_DIR, LABS, SOLUTIONS_DIR, STARTERS_DIR
+from hri_core.labs import DOCS_DIR, LABS, STARTERS_DIR
 from hri_core.labs import cli as lab_cli
 from hri_core.labs.build_pages import STATIC_LABS, STYLE_SHEET, render_all
 from hri_core.labs.recording import write_sample_recording
 
 from .helpers import REPO
+from .lab_submissions import CORRECT, write
 
 VENV_BIN = Path(sys.executable).parent
 HRI = VENV_BIN / "hri"
@@ -162,21 +163,26 @@ def test_handout_commands_run_as_written(name: str, handout_runs: dict[str, obje
         assert "Traceback" not in r.out, f"{name}: `{r.cmd}` printed a traceback:\n{r.out}"
 
 
-def test_grader_accepts_every_reference_solution(handout_runs: dict[str, object]) -> None:
-    """docs/labs/README.md's instructor block: ``hri lab check N`` grades the reference
-    solution (labs 1-4) or a generated sample recording (lab 5), in a child process."""
-    checked = {}
+@pytest.mark.parametrize("n", [1, 2, 3, 4])
+def test_grader_accepts_correct_submissions(
+    n: int, tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """Correct submissions written for the tests pass every check (self-check draws)."""
+    monkeypatch.setenv("HRI_LAB_QUICK", "1")
+    rc = lab("check", str(n), "--file", str(write(tmp_path, n)))
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert re.search(rf"lab {n}: all \d+ checks passed \(self-check", out), out
+    assert "FAIL" not in out
+
+
+def test_grader_accepts_the_sample_recording(handout_runs: dict[str, object]) -> None:
+    """docs/labs/README.md's instructor block grades lab 5's generated sample recording
+    with a fresh pack: a graded verdict."""
     runs = handout_runs["README"]
     assert isinstance(runs, list)
-    for r in runs:
-        m = re.fullmatch(r"hri lab check (\d)", r.cmd)
-        if m:
-            checked[int(m.group(1))] = r
-    assert sorted(checked) == sorted(LABS)
-    for n, r in checked.items():
-        assert r.rc == 0, r.out
-        assert re.search(rf"lab {n}: all \d+ checks passed", r.out), r.out
-        assert "FAIL" not in r.out
+    r = next(r for r in runs if r.cmd.startswith("hri lab check 5 --pack"))
+    assert r.rc == 0 and re.search(r"lab 5: all \d+ checks passed \(graded", r.out), r.out
 
 
 def test_handouts_cover_the_required_parts() -> None:
@@ -190,7 +196,6 @@ def test_handouts_cover_the_required_parts() -> None:
     for n in (1, 2, 3, 4):
         assert (STARTERS_DIR / LABS[n].starter).is_file()
         assert "TODO" in (STARTERS_DIR / LABS[n].starter).read_text(encoding="utf-8")
-        assert (SOLUTIONS_DIR / str(LABS[n].solution)).is_file()
 
 
 def test_static_pages_match_the_handouts() -> None:
@@ -250,11 +255,11 @@ def test_bad_input_is_exit_code_2(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert "line 1: syntax error" in _one_line_error(capsys, "check", "1", "--file", str(bad))
     imp = tmp_path / "imports.py"
     imp.write_text("import numpy as np\nx = 1 / 0\n")
-    msg = _one_line_error(capsys, "check", "2", "--file", str(imp), "--in-process")
+    msg = _one_line_error(capsys, "check", "2", "--file", str(imp))
     assert "ZeroDivisionError" in msg and "line 2" in msg
     missing = tmp_path / "missing.py"
     missing.write_text("def limb_force(*a):\n    return 0.0\n")
-    msg = _one_line_error(capsys, "check", "1", "--file", str(missing), "--in-process")
+    msg = _one_line_error(capsys, "check", "1", "--file", str(missing))
     assert "predict_fixed_rest_force" in msg and "starters/lab1_limb.py" in msg
     assert "no lab 9" in _one_line_error(capsys, "check", "9")
     assert "--duration" in _one_line_error(capsys, "check", "1", "--duration", "0.1")
@@ -281,7 +286,7 @@ def test_endless_loop_fails_one_check_and_the_rest_still_run(tmp_path: Path) -> 
     prints does not disturb the protocol."""
     f = tmp_path / "loop.py"
     f.write_text(
-        (SOLUTIONS_DIR / "lab2_update.py").read_text()
+        CORRECT[2]
         + "\nprint('hello from the student')\n"
         + "_ref = update_weights\n"
         + "def update_weights(W, S, f, alpha, dt, dead_zone=0.0):\n"
@@ -291,18 +296,18 @@ def test_endless_loop_fails_one_check_and_the_rest_still_run(tmp_path: Path) -> 
     res = subprocess.run(
         [sys.executable, "-m", "hri_core.labs", "check", "2", "--file", str(f), "--duration=1.5"],
         capture_output=True, text=True, check=False,
-        env=dict(os.environ, HRI_LAB_TIMEOUT="2"),
+        env=dict(os.environ, HRI_LAB_TIMEOUT="6"),
     )  # fmt: skip
     assert res.returncode == 1, res.stdout + res.stderr
     assert "FAIL  dead zone (Remark 5)" in res.stdout
-    assert "did not finish within 2 s" in res.stdout
+    assert "did not finish within 6 s" in res.stdout
     assert "PASS  the simulated wrist with your update" in res.stdout
     assert "hello from the student" in res.stderr
 
 
 # ------------------------------------------------------------------------------ mistakes
 def _variant(tmp_path: Path, solution: str, old: str, new: str, name: str) -> Path:
-    src = (SOLUTIONS_DIR / solution).read_text(encoding="utf-8")
+    src = CORRECT[int(solution[3])]
     assert old in src, old
     path = tmp_path / f"{name}.py"
     path.write_text(src.replace(old, new), encoding="utf-8")
@@ -329,7 +334,7 @@ MISTAKES = [
     (1, L1, "G_d * (np.asarray(x) - x0)", "G_d * np.asarray(x)",
      TM7, ["not from the rest position x0", "not the human's target x_Hd"]),
     (2, L2, "return W + dt * alpha", "return W - dt * alpha",
-     STEP, ["printed", "∂f/∂x̂_Hd ≈ ∂f/∂x = −G_H"]),
+     STEP, ["printed", "work out ∂f/∂x̂_Hd", "which way must x̂_Hd move"]),
     (2, L2, "return W + dt * alpha * f", "return W + alpha * f",
      STEP, ["1000×", "per second"]),
     (2, L2, f"dt * alpha * f * {S_ARR}", f"alpha * f * {S_ARR} / dt", STEP, ["divided by dt"]),
@@ -338,7 +343,7 @@ MISTAKES = [
     (2, L2, "        return W.copy()", "        return 0 * W",
      "dead zone (Remark 5)", ["set to 0", "does not reset it"]),
     (3, L3, "P = 27 ", "P = 1 ", "number of nodes p", ["p = 1", "in disguise"]),
-    (3, L3, '    n = round(p ** (1 / 3))\n', "    return np.zeros((p, 3))\n",
+    (3, L3, "    n = round(p ** (1 / 3))\n", "    return np.zeros((p, 3))\n",
      "centres are distinct and see the data", ["same function", "one basis function"]),
     (3, L3, "    return scale, offset", "    return [1.0, 1.0, 1.0], [0.0, 0.0, 0.0]",
      "no saturation on the Panda (forces in N)", ["input f spans", "S saturates"]),
@@ -375,7 +380,7 @@ def test_grader_rejects_typical_mistakes(
 ) -> None:
     monkeypatch.setenv("HRI_LAB_QUICK", "1")
     path = _variant(tmp_path, solution, old, new, f"lab{n}_mistake")
-    rc = lab("check", str(n), "--file", str(path), "--in-process")
+    rc = lab("check", str(n), "--file", str(path))
     out = capsys.readouterr().out
     assert rc == 1, out
     assert f"FAIL  {check}" in out, out
@@ -391,6 +396,7 @@ def test_every_coding_lab_rejects_three_mistakes() -> None:
 
 
 TIME = "time strictly increasing, no long gaps"
+MOTION = "plausible speeds, no jumps, a real movement"
 BAD_RECORDINGS = [
     # (name, edit of the sample's lines, failing check, words)
     ("short", lambda ls: ls[:200], "at least 3 s long", ["record at least 3 s"]),
@@ -399,8 +405,21 @@ BAD_RECORDINGS = [
      "header and numbers", ["telemetry.csv of a run"]),
     ("nan", lambda ls: [*ls[:300], "3.0,nan,0,0.5", *ls[301:]], "header and numbers", ["NaN"]),
     ("jump", lambda ls: [*ls[:300], *(x.replace("0.3", "1.3", 1) for x in ls[300:320]), *ls[320:]],
-     "plausible speeds and a real movement", ["no hand moves faster"]),
+     MOTION, ["jumps", "in one sample"]),
+    ("jump_4cm", lambda ls: [*ls[:300], *(_shift(x, (0.04, 0, 0)) for x in ls[300:])],
+     MOTION, ["jumps 0.04", "in one sample"]),
+    ("far_40cm", lambda ls: [ls[0], *(_shift(x, (0.1, -0.3, 0.24)) for x in ls[1:])],
+     "starts at the handle", ["starts 0.397 m from the handle"]),
+    ("spaced_header", lambda ls: ["t ,x_Hd_x,x_Hd_y,x_Hd_z", *ls[1:]], "header and numbers",
+     ["spaces around the column name 't '"]),
+    ("bom", lambda ls: ["\ufeff" + ls[0], *ls[1:]], "header and numbers",
+     ["byte-order mark", "BOM", "Excel"]),
 ]  # fmt: skip
+
+
+def _shift(line: str, d: tuple[float, float, float]) -> str:
+    c = line.split(",")
+    return ",".join([c[0], *(repr(float(v) + dv) for v, dv in zip(c[1:], d, strict=True))])
 
 
 @pytest.mark.parametrize(
@@ -412,8 +431,8 @@ def test_lab5_rejects_bad_recordings(
 ) -> None:  # fmt: skip
     lines = (STARTERS_DIR / "lab5_sample_recording.csv").read_text().splitlines()
     path = tmp_path / f"{name}.csv"
-    path.write_text("\n".join(edit(lines)) + "\n")  # type: ignore[operator]
-    rc = lab("check", "5", "--file", str(path), "--in-process", "--duration", "1.5")
+    path.write_text("\n".join(edit(lines)) + "\n", encoding="utf-8")  # type: ignore[operator]
+    rc = lab("check", "5", "--file", str(path), "--duration", "1.5")
     out = capsys.readouterr().out
     assert rc == 1, out
     assert f"FAIL  {check}" in out, out
@@ -525,4 +544,4 @@ def test_browser_commands(handout_runs: dict[str, object]) -> None:
     for r in runs:
         assert r.rc == 0, f"`{r.cmd}` exited {r.rc}:\n{r.out[-3000:]}"
         assert "Traceback" not in r.out, r.out
-    assert any("all 6 checks passed" in r.out for r in runs), "lab 5 on the REST recording"
+    assert any("all 7 checks passed" in r.out for r in runs), "lab 5 on the REST recording"

@@ -329,10 +329,12 @@ def check_ideal_dead_zone(ctx: Context) -> str:
     hold = res["t"] >= 0.6 * ctx.duration
     f_hold = np.abs(res["f"][hold])
     x_hold = res["x"][hold]
-    if f_hold.max() > dz * 1.02 + 1e-9:
+    ref = _ideal_loop(ctx, dz, "ideal_dead_zone", ref_update)  # the same draw, eq. (18)
+    ref_max = float(np.max(np.abs(ref["f"][hold])))
+    if f_hold.max() > max(dz * 1.02, 1.02 * ref_max) + 1e-9:
         raise CheckFailed(
             f"ideal loop with dead zone {dz:g} N·m: while the human holds still, |f| stays "
-            f"up to {fmt(f_hold.max())} N·m",
+            f"up to {fmt(f_hold.max())} N·m (with (18) and the dead zone: {fmt(ref_max)})",
             "outside the dead zone the adaptation must go on until |f| < dead_zone",
         )
     ok = np.isfinite(res["dW"]) & (res["s_max"] > 1e-6)  # where S(r) has not underflowed
