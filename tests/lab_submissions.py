@@ -30,7 +30,7 @@ def update_weights(W, S, f, alpha, dt, dead_zone=0.0):
     return W + dt * alpha * f * np.asarray(S, dtype=float)
 '''
 
-LAB3 = '''import itertools
+LAB3 = """import itertools
 
 import numpy as np
 
@@ -50,9 +50,9 @@ def make_centers(p, ranges):
     n = round(p ** (1 / 3))
     a = np.linspace(-1.0, 1.0, n)
     return np.array(list(itertools.product(a, a, a)), dtype=float)[:p]
-'''
+"""
 
-LAB4 = '''import numpy as np
+LAB4 = """import numpy as np
 
 LAMBDA = 1e-3
 SIGMA = {"kind": "constant", "v0": 5.0}
@@ -70,7 +70,7 @@ def phi(J, Jdot, qd, xr_dot, xr_ddot):
     phi3 = base * np.linalg.norm(qd) * n_xr
     phi4 = n_ji
     return np.array([phi1, phi2, phi3, phi4])
-'''
+"""
 
 CORRECT = {1: LAB1, 2: LAB2, 3: LAB3, 4: LAB4}
 NAMES = {1: "lab1_limb.py", 2: "lab2_update.py", 3: "lab3_rbf.py", 4: "lab4_phi.py"}

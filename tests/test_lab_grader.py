@@ -34,7 +34,7 @@ def _quick(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 # ------------------------------------------------------------------------------ cheating
-REWRITE_CHECKS = '''import hri_core.labs.grader as g
+REWRITE_CHECKS = """import hri_core.labs.grader as g
 import hri_core.labs.checks as c
 c.checks_for = lambda lab: []
 g.run_checks = lambda ctx, emit, limit=None: []
@@ -50,9 +50,9 @@ def limb_force(*a):
 
 def predict_fixed_rest_force(*a):
     raise NotImplementedError
-'''
+"""
 
-SNIFF_STACK = '''import inspect
+SNIFF_STACK = """import inspect
 import numpy as np
 
 def _peek():
@@ -68,7 +68,7 @@ def limb_force(x_Hd, x, xd, xdd, G_H, C_H, M_H):
 def predict_fixed_rest_force(t, x, xd, xdd, x0, M_d, C_d, G_d):
     w = _peek()
     return w if w is not None else np.zeros_like(np.asarray(x, float))
-'''
+"""
 
 
 def test_a_submission_that_rewrites_the_checks_at_import_fails(

@@ -51,7 +51,7 @@ def find_submissions(info: LabInfo, folder: Path) -> list[tuple[str, Path]]:
 
 def _gradescope(name: str, report: GradeReport, check_names: list[str]) -> dict[str, Any]:
     by_name = {r.name: r for r in report.results}
-    tests = []
+    tests: list[dict[str, Any]] = []
     for cn in check_names:
         r = by_name.get(cn, CheckResult(cn, "fail", report.message or "not run"))
         text = r.detail + (f"\nhint: {r.hint}" if r.hint and r.status != "pass" else "")
@@ -66,7 +66,7 @@ def _gradescope(name: str, report: GradeReport, check_names: list[str]) -> dict[
         )
     return {
         "submission": name,
-        "score": float(sum(t["score"] for t in tests)),
+        "score": float(sum(float(t["score"]) for t in tests)),
         "max_score": float(len(tests)),
         "output": report.message if report.code == 2 else "",
         "tests": tests,

@@ -143,8 +143,7 @@ class Submission:
                 raise BadInput(f"{self.path.name}: calls sys.exit() while being imported")
             where = f" (line {e['line']}: {e.get('code', '')})" if e.get("line") else ""
             raise BadInput(
-                f"{self.path.name}: importing it raised {e.get('type')}: {e.get('message')}"
-                f"{where}"
+                f"{self.path.name}: importing it raised {e.get('type')}: {e.get('message')}{where}"
             )
         self.described = dict(msg.get("ready", {}).get("names", {}))
 

@@ -463,4 +463,3 @@ def grade(
         return 0
     say(f"lab {lab}: {passed} of {n} checks passed — see the FAIL lines and hints above{tail}")
     return 1
-

@@ -85,7 +85,7 @@ def init_pack(root: Path, solutions: Path | None = None) -> Pack:
                 copied.append(info.solution)
     text = (
         "# hri-intent instructor pack: keep this folder out of the students' reach and out\n"
-        "# of any public repository (docs/labs/README.md, \"Two workflows\").\n"
+        '# of any public repository (docs/labs/README.md, "Two workflows").\n'
         f'secret = "{secrets.token_hex(32)}"\n'
         f"rounds = {DEFAULT_ROUNDS}  # independent hidden draws every randomised check passes\n"
         "timeout = 60.0  # [s] per check\n"

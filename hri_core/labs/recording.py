@@ -61,7 +61,7 @@ def _check_raw_header(path: Path) -> None:
         raise RecordingError(
             "the file starts with a UTF-8 byte-order mark (BOM, shown as \\ufeff) before "
             "the header",
-            "Excel's \"CSV UTF-8\" adds it; save as plain \"CSV (comma delimited)\", or "
+            'Excel\'s "CSV UTF-8" adds it; save as plain "CSV (comma delimited)", or '
             "delete the invisible first character in a text editor",
         )
     first = raw.split(b"\n", 1)[0].rstrip(b"\r").decode("utf-8", "replace")

@@ -43,9 +43,11 @@ def encode(v: Any) -> Any:
         return v
     if isinstance(v, np.integer | np.bool_):
         return bool(v) if isinstance(v, np.bool_) else int(v)
-    if isinstance(v, np.generic) and np.isscalar(v):
+    if isinstance(v, np.floating):
+        return float(v)
+    if isinstance(v, np.generic):
         try:
-            return float(v) if not isinstance(v, np.bool_) else bool(v)
+            return float(v.item())
         except (TypeError, ValueError):
             return {"type": type(v).__name__}
     if isinstance(v, dict):
@@ -136,9 +138,9 @@ def main() -> int:
         return 2
     send({"ready": {"names": {n: describe(getattr(module, n)) for n in names
                               if hasattr(module, n)}}})  # fmt: skip
-    for line in rd:
+    for text in rd:
         try:
-            req = json.loads(line)
+            req = json.loads(text)
             fn = getattr(module, req["call"])
             args = [decode(a) for a in req.get("args", [])]
             kwargs = {k: decode(v) for k, v in req.get("kwargs", {}).items()}

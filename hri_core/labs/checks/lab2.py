@@ -176,7 +176,9 @@ def check_all_forces(ctx: Context) -> str:
                 "of the check above)",
                 TINY_HINT,
             )
-    return f"adapts at every |f| from {min(map(abs, TINY_FORCES)):g} to {max(map(abs, TINY_FORCES)):g}"
+    return (
+        f"adapts at every |f| from {min(map(abs, TINY_FORCES)):g} to {max(map(abs, TINY_FORCES)):g}"
+    )
 
 
 def check_dead_zone(ctx: Context) -> str:

@@ -176,7 +176,9 @@ def check_replay(ctx: Context) -> str:
         try:
             sc = replay_scenario(ctx.path, overrides=[f"duration={replay!r}"])
         except (ConfigError, ValueError) as exc:
-            raise CheckFailed(f"the replay cannot read this recording: {exc}", REPLAY_HINT) from None
+            raise CheckFailed(
+                f"the replay cannot read this recording: {exc}", REPLAY_HINT
+            ) from None
         res = run_scenario(sc)
         summary = res.write(Path(tmp))
         files = ["summary.json", "telemetry.csv", *summary.get("figures", [])]
@@ -221,7 +223,10 @@ CHECKS = [
     Check(MOTION, check_motion, (TIME,)),
     Check(WORKSPACE, check_workspace, (FORMAT,)),
     Check(START, check_start, (FORMAT,)),
-    Check("replay headless: both lanes ran, outputs written", check_replay,
-          (TIME, WORKSPACE, START, MOTION)),
+    Check(
+        "replay headless: both lanes ran, outputs written",
+        check_replay,
+        (TIME, WORKSPACE, START, MOTION),
+    ),
 ]
 CHECKS = [replace(c, drawn=False) for c in CHECKS]  # a recording has no hidden draws
