@@ -337,7 +337,8 @@ MISTAKES = [
      STEP, ["printed", "work out ∂f/∂x̂_Hd", "which way must x̂_Hd move"]),
     (2, L2, "return W + dt * alpha * f", "return W + alpha * f",
      STEP, ["1000×", "per second"]),
-    (2, L2, f"dt * alpha * f * {S_ARR}", f"alpha * f * {S_ARR} / dt", STEP, ["divided by dt"]),
+    (2, L2, f"dt * alpha * f * {S_ARR}", f"alpha * f * {S_ARR} / dt", STEP,
+     ["1/dt² too large", "denominator"]),
     (2, L2, "if abs(f) < dead_zone:", "if f < dead_zone:",
      "dead zone (Remark 5)", ["compare |f|"]),
     (2, L2, "        return W.copy()", "        return 0 * W",
@@ -346,7 +347,7 @@ MISTAKES = [
     (3, L3, "    n = round(p ** (1 / 3))\n", "    return np.zeros((p, 3))\n",
      "centres are distinct and see the data", ["same function", "one basis function"]),
     (3, L3, "    return scale, offset", "    return [1.0, 1.0, 1.0], [0.0, 0.0, 0.0]",
-     "no saturation on the Panda (forces in N)", ["input f spans", "S saturates"]),
+     "no saturation or collapse on the Panda (forces in N)", ["input f spans", "S saturates"]),
     (3, L3, "WIDTH = 1.0 ", "WIDTH = 20.0 ",
      "no saturation or collapse on the wrist", ["near-collapse", "effective rank"]),
     (4, L4, "phi1 = base * (np.linalg.norm(xr_ddot)", "phi1 = base * (np.linalg.norm(xr_dot)",
@@ -384,8 +385,11 @@ def test_grader_rejects_typical_mistakes(
     out = capsys.readouterr().out
     assert rc == 1, out
     assert f"FAIL  {check}" in out, out
-    block = out.split(f"FAIL  {check}", 1)[1].split("\n  PASS", 1)[0].split("\n  FAIL", 1)[0]
+    before, after = out.split(f"FAIL  {check}", 1)
+    block = after.split("\n  PASS", 1)[0].split("\n  FAIL", 1)[0]
     flat = " ".join(block.split())
+    if "hint: the same cause as above" in flat:  # one hint per cause: shown earlier
+        flat = " ".join(before.split())
     for w in words:
         assert w in flat, f"hint lacks {w!r}:\n{block}"
 

@@ -3,9 +3,10 @@
 :class:`Submission` starts the student's file in a child process of its own
 (``python -I sandbox.py FILE``), with an environment stripped of the grader's settings
 and a scratch folder as working directory. The checks call the student's functions
-through :meth:`Submission.call`: arguments in, plain numbers and float arrays out, each
-call bounded by the current check's deadline. When a deadline passes the child is killed
-and the next call starts a fresh one (a new import), so an endless loop costs one check.
+through :meth:`Submission.call`: arguments in, plain numbers and float arrays out. The
+time the submission takes is counted against :attr:`Submission.budget` (the grader's own
+simulation time is not); when it runs out the child is killed and the next call starts
+a fresh one (a new import), so an endless loop costs one check.
 
 Nothing crosses back but JSON: the grader never unpickles, imports or executes anything
 the submission produced, and the child holds no check, threshold or verdict.
@@ -99,7 +100,7 @@ class Submission:
         self.path = path.resolve()
         self.names = names
         self.stderr = stderr or (lambda s: (sys.stderr.write(s), sys.stderr.flush()))
-        self.deadline = float("inf")  # time.monotonic() by which calls must return
+        self.budget = float("inf")  # [s] the submission's time left in this check
         self.described: dict[str, dict[str, Any]] = {}
         self.calls = 0
         self._proc: subprocess.Popen[bytes] | None = None
@@ -202,6 +203,8 @@ class Submission:
     def call(self, name: str, *args: Any, **kwargs: Any) -> Any:
         """Call ``name`` in the child. Raises :class:`StudentError` (it raised, or the
         child died) or :class:`CheckTimeout` (the deadline passed; the child is gone)."""
+        if self.budget <= 0:
+            raise CheckTimeout()
         if self._proc is None or self._proc.poll() is not None:
             self.start()
         proc = self._proc
@@ -214,11 +217,14 @@ class Submission:
         except (BrokenPipeError, OSError):
             self.close()
             raise StudentError(f"the process running {name}() ended", "") from None
+        t0 = time.monotonic()
         try:
-            msg = self._read(self.deadline)
+            msg = self._read(t0 + self.budget)
         except CheckTimeout:
             self.close()
             raise
+        finally:
+            self.budget -= time.monotonic() - t0
         if "raised" in msg:
             e = msg["raised"]
             where = (

@@ -18,7 +18,8 @@ error, a file that cannot be imported or lacks a required name), always with a o
 message and never a traceback.
 
 Knobs (environment): ``HRI_LAB_QUICK=1`` shortens the simulated runs to 2 s (default 4
-s; ``--duration`` sets it); ``HRI_LAB_TIMEOUT`` [s] is the limit per check (default 60);
+s; ``--duration`` sets it); ``HRI_LAB_TIMEOUT`` [s] is the time a submission may take
+per check and draw (default 60; the grader's own simulations do not count);
 ``HRI_LAB_DEBUG=1`` prints the grader's own tracebacks. None of them reaches the child.
 """
 
@@ -241,7 +242,7 @@ def open_submission(info: LabInfo, path: Path, stderr: Callable[[str], None] | N
 def _run_once(ctx: Context, check: Check, limit: float) -> tuple[str, str, str]:
     """(status, detail, hint) of one check on the current draw."""
     if ctx.sub is not None:
-        ctx.sub.deadline = time.monotonic() + limit
+        ctx.sub.budget = limit
     try:
         return "pass", check.fn(ctx) or "", ""
     except CheckFailed as exc:
@@ -251,7 +252,8 @@ def _run_once(ctx: Context, check: Check, limit: float) -> tuple[str, str, str]:
             "fail",
             f"did not finish within {limit:.0f} s",
             "an endless loop, or a very slow function? The grader calls your function "
-            "thousands of times in its closed-loop runs",
+            "thousands of times in its closed-loop runs (the limit counts your code's time "
+            "only)",
         )
     except Exception as exc:  # an unexpected failure: report it, keep going
         if os.environ.get("HRI_LAB_DEBUG"):
@@ -265,7 +267,7 @@ def _run_once(ctx: Context, check: Check, limit: float) -> tuple[str, str, str]:
         return "fail", f"the check could not use your input: {type(exc).__name__}: {exc}", hint
     finally:
         if ctx.sub is not None:
-            ctx.sub.deadline = float("inf")
+            ctx.sub.budget = float("inf")
 
 
 def run_checks(
@@ -457,7 +459,8 @@ def grade(
         return 2
     n = len(report.results)
     passed = sum(r.status == "pass" for r in report.results)
-    tail = f" ({draws.verdict()})" + (f" [nonce {draws.nonce}]" if draws.nonce else "")
+    verdict = draws.verdict() if info.kind == "python" else draws.mode  # a CSV has no draws
+    tail = f" ({verdict})" + (f" [nonce {draws.nonce}]" if draws.nonce else "")
     if report.code == 0:
         say(f"lab {lab}: all {n} checks passed{tail}")
         return 0

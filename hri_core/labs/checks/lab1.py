@@ -52,8 +52,9 @@ def _limb_hint(coef: np.ndarray, g: float, c: float, m: float) -> str:
     s = max(g, c, m, 1.0)
     if all(_close(u, v, s) for u, v in zip((a, b, cv, d), (-g, g, c, m), strict=True)):
         return (
-            "every sign is flipped: f is the force of the human ON the robot (eq. 4, 8), "
-            "f = −M_H ẍ − C_H ẋ + G_H (x_Hd − x), positive when x_Hd lies ahead of x"
+            "every sign is flipped: f is the force of the human ON the robot (eq. 4, 8). "
+            "Which way does the limb pull the handle when x_Hd lies ahead of x, and which "
+            "way do its damping and inertia act?"
         )
     hints = []
     if not (_close(a, g, s) and _close(b, -g, s)):
@@ -120,8 +121,8 @@ def check_limb_random(ctx: Context) -> str:
             coef, resid = _fit(A, got)
             if resid > 1e-6:
                 hint = (
-                    "your f is not a linear combination of x_Hd, x, ẋ, ẍ: eq. (8) is "
-                    "f = −M_H ẍ − C_H ẋ + G_H (x_Hd − x) (no abs, squares or clipping)"
+                    "your f is not a linear combination of x_Hd, x, ẋ, ẍ, but eq. (8) is "
+                    "linear in each of them: no abs, squares or clipping"
                 )
             else:
                 hint = _limb_hint(coef, g, c, m)
@@ -145,9 +146,7 @@ def check_limb_scalar(ctx: Context) -> str:
         raise CheckFailed(
             f"limb_force({', '.join(fmt(v) for v in vals)}, G_H={fmt(g)}, C_H={fmt(c)}, "
             f"M_H=0) returned {fmt(got)}, eq. (9) gives {fmt(want)}",
-            ctx.state.get(
-                "limb_hint", "with M_H = 0, (8) becomes (9): f = −C_H ẋ + G_H (x_Hd − x)"
-            ),
+            ctx.state.get("limb_hint", "with M_H = 0, (8) becomes (9): which term drops out?"),
         )
     return "M_H = 0 gives eq. (9), and plain floats work"
 
@@ -164,7 +163,7 @@ def _pred_hint(coef: np.ndarray, m: float, c: float, g: float) -> str:
     if all(_close(u, v, s) for u, v in zip((a, b, k, k0), (-m, -c, -g, g), strict=True)):
         return (
             "every sign is flipped: (7) reads M_d ë + C_d ė + G_d e = f with e = x − x_d, "
-            "so the force the human must apply is f = M_d ẍ + C_d ẋ + G_d (x − x0)"
+            "and f is the force the human applies: put x_d = x0 into it term by term"
         )
     hints = []
     if not _close(a, m, s):

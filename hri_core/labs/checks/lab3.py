@@ -273,7 +273,7 @@ CHECKS = [
     Check(BUILT, check_scaling),
     Check("centres are distinct and see the data", check_centres, ("number of nodes p", BUILT)),
     Check(TABLE, check_table, (BUILT,)),
-    Check("no saturation on the Panda (forces in N)", check_basis_panda, (BUILT,)),
+    Check("no saturation or collapse on the Panda (forces in N)", check_basis_panda, (BUILT,)),
     Check("no saturation or collapse on the wrist", check_basis_wrist, (BUILT,)),
     Check("intention-map RMSE, hidden wrist human", check_map_wrist, (BUILT,)),
     Check("intention-map RMSE, hidden Panda human", check_map_panda, (BUILT,)),

@@ -120,6 +120,31 @@ def _cases(rng: np.random.Generator) -> list[tuple[str, tuple[np.ndarray, ...]]]
     ]
 
 
+def _known_mistakes(got: np.ndarray, bad: list[int], args: tuple[np.ndarray, ...]) -> list[str]:
+    """The hints of the catalogued mistakes that explain the wrong components."""
+    outs: list[tuple[np.ndarray, str]] = []
+    for _vname, vf, hint in VARIANTS:
+        with np.errstate(all="ignore"):
+            try:
+                outs.append((vf(*args), hint))
+            except np.linalg.LinAlgError:
+                continue
+
+    def same(v: np.ndarray, j: int) -> bool:
+        return abs(got[j] - v[j]) <= 1e-9 * max(abs(v[j]), 1e-9)
+
+    for v, hint in outs:  # one mistake that explains all four components
+        if all(same(v, j) for j in range(4)):
+            return [hint]
+    hints: list[str] = []
+    for j in bad:
+        for v, hint in outs:
+            if same(v, j) and hint not in hints:
+                hints.append(hint)
+                break
+    return hints
+
+
 def _phi_case(ctx: Context, which: list[str]) -> str:
     phi_fn = ctx.fn("phi")
     rng = ctx.rng("phi")
@@ -130,13 +155,7 @@ def _phi_case(ctx: Context, which: list[str]) -> str:
         bad = [j for j in range(4) if abs(got[j] - want[j]) > 1e-6 * max(abs(want[j]), 1e-9)]
         if not bad:
             continue
-        hints: list[str] = []
-        for j in bad:
-            for _vname, vf, hint in VARIANTS:
-                v = vf(J, Jd, qd, xr, xrr)
-                if abs(got[j] - v[j]) <= 1e-6 * max(abs(v[j]), 1e-9) and hint not in hints:
-                    hints.append(hint)
-                    break
+        hints = _known_mistakes(got, bad, (J, Jd, qd, xr, xrr))
         comps = ", ".join(
             f"φ_{j + 1} = {got[j]:.7g} (expected {want[j]:.7g})"
             if abs(got[j] - want[j]) < 1e-3 * abs(want[j])
@@ -177,8 +196,8 @@ def _edge_cases() -> list[tuple[str, tuple[np.ndarray, ...]]]:
     J6 = np.zeros((6, 7))
     J6[0, 0] = J6[1, 1] = J6[2, 2] = 0.7  # a posture that lost three task directions
     return [
-        ("1-DOF at rest", (np.ones((1, 1)), np.zeros((1, 1)), z1, z1, z1)),
-        ("3×3 at rest", (np.eye(3), np.zeros((3, 3)), z3, z3, z3)),
+        ("1-DOF at rest", (np.full((1, 1), 0.7), np.zeros((1, 1)), z1, z1, z1)),
+        ("3×3 at rest", (0.8 * np.eye(3), np.zeros((3, 3)), z3, z3, z3)),
         ("J = 0 (1-DOF)", (np.zeros((1, 1)), np.zeros((1, 1)), np.ones(1), np.ones(1),
                            np.ones(1))),
         ("exactly singular 3×3 (rank 1)", (rank1, np.eye(3), np.ones(3), np.ones(3),
@@ -201,8 +220,12 @@ def check_phi_edges(ctx: Context) -> str:
             raise
         bad = [j for j in range(4) if abs(got[j] - want[j]) > 1e-6 * max(abs(want[j]), 1e-9)]
         if bad:
-            comps = ", ".join(f"φ_{j + 1} = {fmt(got[j])} (expected {fmt(want[j])})" for j in bad)
-            raise CheckFailed(f"{name}: {comps}", FINITE_HINT)
+            comps = ", ".join(f"φ_{j + 1} = {got[j]:.7g} (expected {want[j]:.7g})" for j in bad)
+            hints = _known_mistakes(got, bad, (J, Jd, qd, xr, xrr))
+            raise CheckFailed(
+                f"{name}: {comps}",
+                "; ".join(hints) or "compare with (38) at this input, term by term",
+            )
     return "finite and right at rest, for J = 0 and at exactly singular Jacobians"
 
 
