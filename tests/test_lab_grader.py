@@ -142,8 +142,8 @@ def test_a_hidden_dead_zone_fails_at_every_duration(
 
 
 def test_clipping_the_force_fails(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    text = LAB2.replace("    W = np.asarray(W, dtype=float)\n",
-                        "    W = np.asarray(W, dtype=float)\n    f = min(max(f, -1.0), 1.0)\n")  # fmt: skip
+    clip = "    W = np.asarray(W, dtype=float)\n    f = min(max(f, -1.0), 1.0)\n"
+    text = LAB2.replace("    W = np.asarray(W, dtype=float)\n", clip)
     rc, out = _check(2, write(tmp_path, 2, text), capsys, "--seed", "1")
     assert rc == 1, out
     assert "FAIL  direction and size of one step" in out or "FAIL  every force adapts" in out

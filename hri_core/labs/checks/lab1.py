@@ -255,15 +255,14 @@ def _hidden_run(ctx: Context) -> dict[str, Any]:
         lane = res.lanes["fixed"]
         ok = np.isfinite(lane["xdd"][:, 0])
         xdd = lane["xdd"][:, 0]
-        # the limb sees the acceleration of the previous step (the current one is not
-        # known yet when f is formed)
-        xdd_prev = np.concatenate([[0.0], xdd[:-1]])
+        # the plant carries the hand's mass: the force at the handle is the limb's own
+        # force minus M_H ẍ with the acceleration of the same row, i.e. eq. (8) (lane.py)
         ctx.state["run"] = {
             "t": lane.t[ok],
             "x": lane["x"][ok, 0],
             "xd": lane["xd"][ok, 0],
             "xdd": xdd[ok],
-            "xdd_prev": xdd_prev[ok],
+            "xdd_f": xdd[ok],
             "x_Hd": lane["x_Hd"][ok, 0],
             "f": lane["f"][ok, 0],
             "x0": float(lane["x"][0, 0]),
@@ -280,7 +279,7 @@ def check_limb_telemetry(ctx: Context) -> str:
     g, c, m = r["limb"]
     n = r["x"].shape[0]
     got = as_array(
-        limb(r["x_Hd"].copy(), r["x"].copy(), r["xd"].copy(), r["xdd_prev"].copy(), g, c, m),
+        limb(r["x_Hd"].copy(), r["x"].copy(), r["xd"].copy(), r["xdd_f"].copy(), g, c, m),
         (n,),
         "limb_force",
     )
