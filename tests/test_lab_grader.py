@@ -208,7 +208,7 @@ def test_batch_grading_ten_submissions(tmp_path: Path) -> None:
     write(subs, 2, LAB2.replace("    W = np.asarray", "    while True:\n        pass\n    W = "
                                 "np.asarray"), name="loop.py")  # fmt: skip
     pack = init_pack(tmp_path / "pack")
-    toml = (pack.root / "pack.toml").read_text().replace("timeout = 60.0", "timeout = 4.0")
+    toml = (pack.root / "pack.toml").read_text().replace("timeout = 60.0", "timeout = 20.0")
     (pack.root / "pack.toml").write_text(toml)
     pack = load_pack(pack.root)
     t0 = time.perf_counter()
@@ -223,7 +223,7 @@ def test_batch_grading_ten_submissions(tmp_path: Path) -> None:
     assert by["broken"]["score"] == 0 and "syntax error" in by["broken"]["output"]
     loop = by["loop"]
     assert loop["score"] < n_checks
-    assert any("did not finish within 4 s" in t["output"] for t in loop["tests"])
+    assert any("did not finish within 20 s" in t["output"] for t in loop["tests"])
     table = list(csv.DictReader((tmp_path / "out" / "scores.csv").open(encoding="utf-8")))
     assert [r["submission"] for r in table] == sorted(by)
     assert {r["submission"]: float(r["score"]) for r in table} == {

@@ -13,6 +13,10 @@ pack's time limit of the check it hangs in. Written to OUT:
   ``max_score``, ``tests`` with ``name``, ``score``, ``max_score``, ``status``,
   ``output``);
 - ``results/<submission>.json``: that per-submission object alone, ready to upload.
+
+``jobs`` submissions are graded at a time (threads of this process; each submission
+still runs in a process of its own): while one child computes, the grader works on
+another's checks.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ import csv
 import io
 import json
 import re
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -85,6 +90,7 @@ def run_batch(
     duration: float | None = None,
     nonce: str | None = None,
     say: Any = print,
+    jobs: int = 2,
 ) -> list[dict[str, Any]]:
     """Grade every submission in ``folder``; write the score table to ``out``."""
     from ..atomic import atomic_write_text
@@ -97,15 +103,22 @@ def run_batch(
     subs = find_submissions(info, folder)
     draws = Draws.for_run(lab, pack, None, nonce)
     names = [c.name for c in checks_for(lab)]
-    rows: list[dict[str, Any]] = []
     say(f"lab {lab}: grading {len(subs)} submissions in {folder} ({draws.verdict()})")
-    for name, path in subs:
+
+    def one(item: tuple[str, Path]) -> dict[str, Any]:
+        name, path = item
         report = grade_file(info, path, dur, explicit, draws, limit=pack.timeout,
                             stderr=lambda _s: None)  # fmt: skip
         gs = _gradescope(name, report, names)
-        rows.append(gs)
         status = "ungradable" if report.code == 2 else "graded"
         say(f"  {name:<24} {gs['score']:g}/{gs['max_score']:g}  {status} {report.message}".rstrip())
+        return gs
+
+    # while one submission's process computes, the grader works on another's checks;
+    # lab 5 writes figures with matplotlib, which wants one thread
+    n_jobs = 1 if info.kind == "recording" else max(1, min(jobs, len(subs)))
+    with ThreadPoolExecutor(max_workers=n_jobs) as pool:
+        rows = list(pool.map(one, subs))
     out.mkdir(parents=True, exist_ok=True)
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")

@@ -83,7 +83,8 @@ def cmd_batch(args: argparse.Namespace) -> int:
         pack = _pack(args)
         if pack is None:
             raise BadInput("batch grading needs --pack DIR (hri lab pack init DIR)")
-        run_batch(args.n, Path(args.folder), pack, Path(args.out), args.duration, args.nonce)
+        run_batch(args.n, Path(args.folder), pack, Path(args.out), args.duration, args.nonce,
+                  jobs=args.jobs)  # fmt: skip
     except BadInput as exc:
         print(f"error: {exc}")
         return 2
@@ -210,6 +211,7 @@ def add_lab_parser(subparsers: Any) -> argparse.ArgumentParser:
     bt.add_argument("--out", metavar="OUT", required=True, help="folder for the score table")
     bt.add_argument("--duration", type=float, metavar="S", help=DURATION_HELP)
     bt.add_argument("--nonce", metavar="HEX", help="replay the draws of an earlier batch")
+    bt.add_argument("--jobs", type=int, default=2, metavar="J", help="submissions at a time")
     bt.set_defaults(fn=_quiet_pipe(cmd_batch))
     pk = sub.add_parser("pack", help="instructors: create an instructor pack")
     pks = pk.add_subparsers(dest="pack_cmd", required=True, metavar="{init}")
