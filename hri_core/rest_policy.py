@@ -37,8 +37,8 @@ R_FIXED, R_INTENT, R_ROBUST = (REST_POLICIES[k] for k in ("fixed", "intent", "in
 
 # Indices into the policy's packed parameters (pack_rest_params).
 RP_DT, RP_DEAD, RP_DERIV, RP_OMEGA, RP_NORMB, RP_LEASH, RP_WSM, RP_FLP = range(8)
-RP_OSC_ON, RP_OSC_HP, RP_OSC_T, RP_OSC_DOWN, RP_OSC_UP, RP_OSC_VF = range(8, 14)
-N_RP = 14
+RP_OSC_ON, RP_OSC_HP, RP_OSC_T, RP_OSC_DOWN, RP_OSC_UP, RP_OSC_VF, RP_BRAKE = range(8, 15)
+N_RP = 15
 # Rows of the policy's state array ``state`` (N_STATE, nh).
 S_HP1, S_HP2, S_VPREV, S_PBAND, S_PALL, S_FLP = range(6)
 N_STATE = 6
@@ -56,7 +56,8 @@ class AssistParams:
     - ``leash: [m or rad]`` the rest point stays within this distance of the handle
       (None: no leash); adaptation stops while it pulls on the leash (anti-windup).
     - ``workspace_margin: [m or rad]`` with a workspace box, the rest point stays within
-      the box grown by this margin.
+      the box grown by this margin; it brakes toward the edge at most
+      ``edge_deceleration: [m/s² or rad/s²]`` (v² <= 2 a d), so it stops there smoothly.
     - oscillation guard: ``oscillation_threshold: [-]`` ratio of the handle's velocity
       power above ``oscillation_band_hz: [Hz]`` (2nd-order high-pass; voluntary motion
       lies below ~2 Hz) to its whole power, averaged over ``oscillation_window: [s]``;
@@ -77,6 +78,7 @@ class AssistParams:
     gain_fall_time: float = 0.05
     gain_recovery_time: float = 1.0
     velocity_floor: float = 0.01
+    edge_deceleration: float = 2.0
     force_cutoff_hz: float = 20.0
 
     def __post_init__(self) -> None:
@@ -111,6 +113,7 @@ def pack_rest_params(est: RbfParams, assist: AssistParams, dt: float) -> np.ndar
     p[RP_OSC_DOWN] = assist.gain_fall_time
     p[RP_OSC_UP] = assist.gain_recovery_time
     p[RP_OSC_VF] = assist.velocity_floor
+    p[RP_BRAKE] = assist.edge_deceleration
     return p
 
 
@@ -209,6 +212,19 @@ def rest_step(
     )
     if paused > 0:
         flags |= FLAG_DEAD_ZONE
+    if robust and has_box:
+        # braking zone: the rest point slows to a stop at the box edge (grown by the
+        # margin) with at most edge_deceleration, v² <= 2 a d, instead of hitting it
+        for i in range(nh):
+            v = ref[1, i]
+            d = (box[1, i] + rp[RP_WSM] - ref[0, i]) if v > 0.0 else (
+                ref[0, i] - box[0, i] + rp[RP_WSM]
+            )
+            vmax = math.sqrt(2.0 * rp[RP_BRAKE] * max(d, 0.0))
+            if abs(v) > vmax:
+                v_new = math.copysign(vmax, v)
+                ref[2, i] = (v_new - v) / dt + ref[2, i]
+                ref[1, i] = v_new
     if robust:  # the leash and the workspace margin bound the rest point
         for i in range(nh):
             lo = -math.inf

@@ -150,6 +150,7 @@ class AssistSection(_Strict):
     gain_fall_time: Positive = 0.05  # [s]
     gain_recovery_time: Positive = 1.0  # [s]
     velocity_floor: Positive = 0.01  # [m/s or rad/s]
+    edge_deceleration: Positive = 2.0  # [m/s² or rad/s²]
     force_cutoff_hz: NonNeg = 20.0  # [Hz] 0: no filter
 
 
