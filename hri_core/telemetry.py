@@ -8,12 +8,15 @@ from __future__ import annotations
 
 import csv
 import json
+import os
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from .atomic import TMP_SUFFIX, atomic_open, atomic_write_text
 from .impedance import impedance_error
 from .plants.base import PlantInfo
 from .safety import FLAG_NAMES
@@ -122,15 +125,24 @@ class RunResult:
         }
 
     def write(self, out: Path) -> dict[str, Any]:
-        """Write ``summary.json``, ``telemetry.csv`` and the figures into ``out``."""
+        """Write ``summary.json``, ``telemetry.csv`` and the figures into ``out``. Each file
+        is published atomically (:mod:`hri_core.atomic`): a crash mid-write leaves the
+        previous file, or none, under the final name, never a truncated one."""
         from .plots import plot_run
 
         out.mkdir(parents=True, exist_ok=True)
         summary = self.summary()
-        (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False))
+        atomic_write_text(out / "summary.json", json.dumps(summary, indent=2, allow_nan=False))
         self.to_csv(out / "telemetry.csv")
-        summary["figures"] = [str(p.name) for p in plot_run(self, out)]
-        (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False))
+        # the figures are drawn in a temporary folder beside them, then renamed into place
+        with tempfile.TemporaryDirectory(prefix=".figures-", suffix=TMP_SUFFIX, dir=out) as tmp:
+            figures = plot_run(self, Path(tmp))
+            for p in figures:
+                with p.open("rb") as fh:
+                    os.fsync(fh.fileno())
+                os.replace(p, out / p.name)
+        summary["figures"] = [str(p.name) for p in figures]
+        atomic_write_text(out / "summary.json", json.dumps(summary, indent=2, allow_nan=False))
         return summary
 
     def to_csv(self, path: Path) -> None:
@@ -142,7 +154,7 @@ class RunResult:
             header += cols
             blocks.append(rows)
         data = np.hstack(blocks)
-        with path.open("w", newline="") as fh:
+        with atomic_open(path, "w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(header)
             for row in data:
