@@ -49,6 +49,7 @@ from hri_core.errors import ConfigError
 from hri_core.run import axis_names
 
 from .live_params import LiveParams, ParamsUpdate
+from .recording_store import list_recordings
 from .session import HandleBusy, LiveSession
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -204,6 +205,13 @@ class RecordingOut(BaseModel):
     id: str
     url: str
     bytes: int
+    status: str = Field(
+        "complete",
+        description="'complete' (stopped), or 'recovered (ended early)': cut short by a "
+        "crash or a shutdown and recovered from its journal at the next start",
+    )
+    rows: int | None = Field(None, description="samples it holds (null: unknown)")
+    duration_s: float | None = Field(None, description="[s] time it covers (null: unknown)")
 
 
 class StateOut(BaseModel):
@@ -634,21 +642,11 @@ def create_api(
 
     @app.get("/api/recordings", tags=["recordings"], response_model=list[RecordingOut])
     def recordings() -> list[RecordingOut]:
-        """Recordings of this session and earlier ones in the recordings directory."""
-        found: dict[str, Path] = {}
-        base = Path(session.recordings_dir)
-        if base.is_dir():
-            for p in base.glob("*.csv"):
-                if RECORDING_ID.fullmatch(p.stem):
-                    found[p.stem] = p
-        found.update(session.recordings)
-        out = []
-        for rid, p in sorted(found.items()):
-            with suppress(OSError):
-                out.append(
-                    RecordingOut(id=rid, url=f"/api/recordings/{rid}.csv", bytes=p.stat().st_size)
-                )
-        return out
+        """Recordings of this session and earlier ones in the recordings directory,
+        including those recovered after a crash (status 'recovered (ended early)')."""
+        known = session.recordings
+        entries = list_recordings(Path(session.recordings_dir), known, RECORDING_ID)
+        return [RecordingOut(**e) for e in entries]
 
     @app.get(
         "/api/recordings/{rid}.csv",

@@ -27,8 +27,9 @@ class Recording:
     id: str
     path: Path
     started_wall: float  # [s] wall clock (time.time) at the start
-    rows: list[tuple[float, ...]] = field(default_factory=list)
     samples: int = 0  # rows written to ``path`` (set when the recording stops)
+    status: str = "running"  # then app.recording_store.COMPLETE or ENDED_EARLY
+    journal: Any = field(default=None, repr=False, compare=False)  # RecordingJournal
 
 
 class TelemetryReader:

@@ -251,6 +251,7 @@ class _InProcess:
 
     def stop(self) -> None:
         self.thread.stop()
+        self.session.close()
 
     def reset_stats(self) -> None:
         self.thread.reset_stats()

@@ -11,11 +11,9 @@ each critical section is short (a tick is ~40 µs).
 
 from __future__ import annotations
 
-import csv
 import math
 import threading
 import time
-import uuid
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -37,6 +35,7 @@ from .live_params import (
     ParamsUpdate,
 )
 from .live_reader import WINDOW_S, HandleBusy, Recording, TelemetryReader
+from .recording_store import COMPLETE, ENDED_EARLY, RecordingJournal, new_id, recover_journals
 
 BASE_SCENARIO = {"panda": "panda_reach.toml", "wrist": "paper_time_varying.toml"}
 # The handle is where the person wants the hand to go; the intention x_Hd that drives the
@@ -105,6 +104,12 @@ class LiveSession(TelemetryReader):
         self.stale = False
         self.message = ""
         self._build(robot, None)
+        # recordings cut short by a crash of an earlier session: published, listed
+        self.recovered = recover_journals(Path(self.recordings_dir))
+        for rid in self.recovered:
+            self.recordings[rid] = Path(self.recordings_dir) / f"{rid}.csv"
+        if self.recovered:
+            self.message = f"recovered {len(self.recovered)} recording(s) that ended early"
 
     # ------------------------------------------------------------------------ building
     def _build(self, robot: str, params: LiveParams | None) -> None:
@@ -307,32 +312,47 @@ class LiveSession(TelemetryReader):
         return {"scenario": name, "robot": robot, "duration_s": sc.duration}
 
     def start_recording(self) -> str:
+        """Start streaming x_Hd(t) to a journal in ``recordings_dir``
+        (:mod:`app.recording_store`: on disk within 0.25 s, recovered after a crash)."""
+        header = ["t", *(f"x_Hd_{a}" for a in axis_names(self.info.n_human))]
         with self.lock:
             if self.recording is not None:
                 raise ConfigError(
                     f"recording {self.recording.id} is running; stop it first", key="record"
                 )
-            rid = time.strftime("%Y%m%d-%H%M%S-") + uuid.uuid4().hex[:6]
-            self.recording = Recording(rid, self.recordings_dir / f"{rid}.csv", time.time())
+            rid = new_id()
+            try:
+                journal = RecordingJournal(Path(self.recordings_dir), rid, header)
+            except OSError as exc:
+                raise ConfigError(
+                    f"cannot write to {self.recordings_dir}: {exc.strerror or exc}", key="record"
+                ) from None
+            self.recording = Recording(rid, journal.final, time.time(), journal=journal)
         return rid
 
-    def stop_recording(self) -> Recording:
+    def stop_recording(self, status: str = COMPLETE) -> Recording:
+        """Publish the running recording as ``<id>.csv`` (atomic rename)."""
         with self.lock:
             rec = self.recording
             if rec is None:
                 raise ConfigError("no recording is running", key="record")
             self.recording = None
-        rec.path.parent.mkdir(parents=True, exist_ok=True)
-        names = [f"x_Hd_{a}" for a in axis_names(self.info.n_human)]
-        with rec.path.open("w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(["t", *names])
-            t0 = rec.rows[0][0] if rec.rows else 0.0
-            for row in rec.rows:
-                w.writerow([f"{row[0] - t0:.6f}", *(f"{v:.9g}" for v in row[1:])])
-        rec.samples = len(rec.rows)
+        try:
+            rec.samples = rec.journal.close(status)
+        except OSError as exc:
+            raise ConfigError(str(exc), key="record") from None
+        rec.status = status
         self.recordings[rec.id] = rec.path
         return rec
+
+    def close(self) -> None:
+        """The session ends (server shutdown, parent gone): a running recording is
+        published as ended early."""
+        if self.recording is not None:
+            try:
+                self.stop_recording(ENDED_EARLY)
+            except ConfigError:
+                pass  # stopped meanwhile, or unwritable: the journal stays for recovery
 
     # ------------------------------------------------------------------------ physics
     def tick(self) -> None:
@@ -372,7 +392,7 @@ class LiveSession(TelemetryReader):
                 if self.stale:
                     lane.rows[k, -2] = float(int(lane.rows[k, -2]) | FLAG_STALE_INPUT)
             if self.recording is not None:
-                self.recording.rows.append((self.t, *map(float, x_Hd)))
+                self.recording.journal.append((self.t, *map(float, x_Hd)))
             self.tick_count += 1
             self.t += self.dt
 

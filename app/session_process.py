@@ -238,7 +238,9 @@ class _Host:
             raise HriError(f"unknown command {name!r}")
         result = getattr(self.session, name)(*args, **kwargs)
         if isinstance(result, Recording):  # the rows are in the CSV already
-            result = Recording(result.id, result.path, result.started_wall, samples=result.samples)
+            result = Recording(
+                result.id, result.path, result.started_wall, result.samples, result.status
+            )
         return result
 
     def serve(self, conn: Any) -> None:
@@ -301,6 +303,7 @@ def _host_main(
         host.serve(conn)
     finally:
         physics.stop()
+        session.close()  # a running recording is published (ended early)
         # the parent may be gone (killed): nobody else would remove the shared files.
         # Its own mappings stay valid after the unlink.
         shutil.rmtree(root, ignore_errors=True)
