@@ -11,24 +11,29 @@ Rules the handlers keep:
   state is unchanged. A :class:`~hri_core.errors.ConfigError` from the session is a 422.
 * Every number in every JSON answer is finite or ``null`` (NaN/inf never reach a client;
   a strict JSON parser would reject them).
-* With ``token`` set, every control endpoint (PUT, POST, the WebSocket) needs it, as the
-  header ``Authorization: Bearer <token>`` or the query ``?token=<token>``. The token is
-  compared in constant time, never echoed, and redacted from uvicorn's log lines.
+* With ``token`` set, every route but ``/api/health`` and the landing page needs it
+  (:mod:`app.guard`), as the header ``Authorization: Bearer <token>``, the query
+  ``?token=<token>`` or the cookie the landing page sets. The token is compared in
+  constant time, never echoed, and redacted from uvicorn's log lines.
 * Blocking session calls run in the thread pool (sync handlers, ``run_in_threadpool`` in
   the WebSocket), so the event loop never waits on the session lock.
+* Under load (:mod:`app.snapshot`, :mod:`app.guard`): the state document is built once
+  and shared by every reader; a WebSocket subscriber that cannot keep up is down-sampled
+  (its ``seq`` skips the messages it missed) and dropped when one send blocks for
+  ``WS_SEND_TIMEOUT_S``; beyond ``max_subscribers`` WebSockets or ``max_in_flight`` HTTP
+  requests the answer is a 503 saying so. The physics runs in its own process and never
+  waits for any of this.
 """
 
 from __future__ import annotations
 
 import asyncio
-import hmac
 import html
 import json
 import logging
 import math
 import re
 import threading
-import time
 import tomllib
 from collections.abc import Callable, Mapping
 from contextlib import suppress
@@ -38,7 +43,13 @@ from typing import Annotated, Any
 import numpy as np
 from fastapi import Depends, FastAPI, HTTPException, Request, WebSocket
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import FileResponse, HTMLResponse, JSONResponse, RedirectResponse
+from fastapi.responses import (
+    FileResponse,
+    HTMLResponse,
+    JSONResponse,
+    RedirectResponse,
+    Response,
+)
 from fastapi.security import APIKeyQuery, HTTPAuthorizationCredentials, HTTPBearer
 from fastapi.staticfiles import StaticFiles
 from pydantic import BaseModel, ConfigDict, Field
@@ -48,9 +59,11 @@ from starlette.websockets import WebSocketDisconnect, WebSocketState
 from hri_core.errors import ConfigError
 from hri_core.run import axis_names
 
+from .guard import AUTH_HELP, COOKIE, MAX_IN_FLIGHT, Guard, token_ok
 from .live_params import LiveParams, ParamsUpdate
 from .recording_store import list_recordings
 from .session import HandleBusy, LiveSession
+from .snapshot import LATEST_MAX_AGE_S, METRICS_MAX_AGE_S, StateSnapshots
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 STATIC_DIR = REPO_ROOT / "static"
@@ -61,11 +74,8 @@ STATIC_DIR = REPO_ROOT / "static"
 RECORDING_ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}")
 WS_HZ_DEFAULT = 20.0
 WS_HZ_MIN, WS_HZ_MAX = 1.0, 60.0
-WS_METRICS_MAX_AGE_S = 0.5  # metrics copy 20 s of telemetry: refresh them at most at 2 Hz
-AUTH_HELP = (
-    "this endpoint needs the API token the server was started with: send the header "
-    "'Authorization: Bearer <token>' or add '?token=<token>' to the URL"
-)
+WS_SEND_TIMEOUT_S = 2.0  # [s] a subscriber whose socket takes no data this long is dropped
+MAX_SUBSCRIBERS = 64  # WebSocket telemetry subscribers at once; one more gets a 503
 
 # Security schemes, for the OpenAPI docs (module level: FastAPI resolves the annotations
 # of dependency functions from the module's globals).
@@ -170,6 +180,11 @@ class HealthOut(BaseModel):
         description="pacing statistics of the 1 kHz physics loop, with the physics "
         "process's pid, liveness and restarts (null: no physics loop running)",
     )
+    server: dict[str, Any] | None = Field(
+        None,
+        description="the API's load: WebSocket subscribers now, messages skipped for slow "
+        "ones, subscribers dropped, requests in progress and refused (503, 401)",
+    )
 
 
 class RunStateOut(BaseModel):
@@ -269,31 +284,6 @@ _ERR_DESC = {
 
 
 # ---------------------------------------------------------------------------- helpers
-class _MetricsCache:
-    """``running_metrics`` copies the whole telemetry window; share one result per tick
-    (and, for the WebSocket stream, per ``max_age`` seconds)."""
-
-    def __init__(self, session: LiveSession) -> None:
-        self.session = session
-        self._lock = threading.Lock()
-        self._key: tuple[int, int] | None = None
-        self._wall = 0.0
-        self._value: dict[str, Any] = {}
-
-    def get(self, max_age: float = 0.0) -> dict[str, Any]:
-        s = self.session
-        key = (s.tick_count, id(s.lanes))
-        now = time.monotonic()
-        with self._lock:
-            if self._key is not None and self._key[1] == key[1]:
-                if self._key[0] == key[0] or now - self._wall < max_age:
-                    return self._value
-        value = finite_json(s.running_metrics())
-        with self._lock:
-            self._key, self._wall, self._value = key, now, value
-        return value
-
-
 class _RedactToken(logging.Filter):
     """Replaces the value of a ``token=`` query parameter in log records."""
 
@@ -352,11 +342,18 @@ def create_api(
     static_dir: Path = STATIC_DIR,
     token: str | None = None,
     classroom: Callable[[], dict[str, Any]] | None = None,
+    latest_max_age_s: float = LATEST_MAX_AGE_S,
+    metrics_max_age_s: float = METRICS_MAX_AGE_S,
+    max_subscribers: int = MAX_SUBSCRIBERS,
+    max_in_flight: int = MAX_IN_FLIGHT,
 ) -> FastAPI:
     """The FastAPI app over ``session``. ``stats`` returns the physics thread's pacing
     statistics (``PhysicsThread.stats.as_dict``); ``viser_url`` is the 3D view's address
-    (None: not running); ``token`` (None: open) guards every control endpoint;
-    ``classroom`` returns the seats of classroom mode (None: not in classroom mode)."""
+    (None: not running); ``token`` (None: open) guards every route but /api/health and
+    the landing page; ``classroom`` returns the seats of classroom mode (None: not in
+    classroom mode). The state document is at most ``latest_max_age_s`` old, its metrics
+    ``metrics_max_age_s`` (0 and 0: exact, for tests that tick by hand; app.snapshot);
+    ``max_subscribers`` WebSockets and ``max_in_flight`` HTTP requests at once."""
     if token is not None and not token:
         raise ConfigError("must be a non-empty string or None", key="token")
     static_dir = Path(static_dir)
@@ -368,8 +365,8 @@ def create_api(
             "lane (rest position = the RBF network's estimate of the human's intention), "
             "both fed the same human target x_Hd."
             + (
-                " Control endpoints need the token: 'Authorization: Bearer <token>' or "
-                "'?token=<token>' (use the Authorize button)."
+                " Every endpoint but /api/health needs the token: 'Authorization: Bearer "
+                "<token>' or '?token=<token>' (use the Authorize button)."
                 if token
                 else ""
             )
@@ -378,7 +375,16 @@ def create_api(
         default_response_class=FiniteJSONResponse,
     )
     app.state.session = session
-    metrics = _MetricsCache(session)
+    snapshots = StateSnapshots(session, dumps, latest_max_age_s, metrics_max_age_s)
+    app.state.snapshots = snapshots
+    load: dict[str, int] = {
+        "ws_subscribers": 0,
+        "ws_skipped": 0,
+        "ws_dropped_slow": 0,
+        "ws_refused_busy": 0,
+    }
+    app.state.load = load
+    app.add_middleware(Guard, token=token, max_in_flight=max_in_flight, stats=load)
     scenario_cache: dict[Path, tuple[float, ScenarioOut]] = {}
     record_lock = threading.Lock()
 
@@ -405,17 +411,8 @@ def create_api(
         return FiniteJSONResponse({"detail": str(exc), "field": exc.key}, status_code=status)
 
     # ------------------------------------------------------------------ auth
-    def _token_ok(headers: Mapping[str, str], query: Mapping[str, str]) -> bool:
-        if token is None:
-            return True
-        want = token.encode()
-        candidates = []
-        scheme, _, cred = headers.get("authorization", "").partition(" ")
-        if scheme.lower() == "bearer" and cred.strip():
-            candidates.append(cred.strip())
-        if query.get("token"):
-            candidates.append(query["token"])
-        return any(hmac.compare_digest(c.encode(), want) for c in candidates)
+    def _token_ok(headers: Mapping[str, str], query: Mapping[str, str], cookies: Any) -> bool:
+        return token_ok(token, headers, query, cookies)
 
     control: list[Any] = []
     if token is not None:
@@ -428,7 +425,7 @@ def create_api(
         ) -> None:
             # The two parameters only document the schemes in OpenAPI ("Authorize"
             # button in /docs); the check itself reads the raw request.
-            if not _token_ok(request.headers, request.query_params):
+            if not _token_ok(request.headers, request.query_params, request.cookies):
                 raise HTTPException(401, AUTH_HELP, headers={"WWW-Authenticate": "Bearer"})
 
         control = [Depends(require_token)]
@@ -451,12 +448,6 @@ def create_api(
                 "message": session.message,
             }
 
-    def _state(max_age: float = 0.0) -> dict[str, Any]:
-        out = session.latest()
-        out["metrics"] = metrics.get(max_age)
-        out["message"] = session.message
-        return finite_json(out)
-
     # ------------------------------------------------------------------ status
     @app.get("/api/health", tags=["status"], responses=_doc(HealthOut))
     def health() -> dict[str, Any]:
@@ -469,7 +460,8 @@ def create_api(
                 realtime = {"error": f"{type(exc).__name__}"}
         down = isinstance(realtime, dict) and realtime.get("alive") is False
         status = "physics not running" if down else "ok"
-        return {"status": status, **_run_state(), "realtime": realtime}
+        server = dict(load) | {"state_builds": snapshots.builds}
+        return {"status": status, **_run_state(), "realtime": realtime, "server": server}
 
     @app.get(
         "/api/classroom",
@@ -502,10 +494,10 @@ def create_api(
             }
 
     @app.get("/api/state", tags=["status"], responses=_doc(StateOut))
-    def state() -> dict[str, Any]:
-        """The newest telemetry record of both lanes plus running metrics over the
-        telemetry window (20 s)."""
-        return _state()
+    def state() -> Response:
+        """The newest telemetry record of both lanes (at most 20 ms old) plus running
+        metrics over the telemetry window (20 s; refreshed every second)."""
+        return Response(snapshots.get(), media_type="application/json")
 
     # ------------------------------------------------------------------ params
     @app.get("/api/params", tags=["params"], responses=_doc(ParamsOut))
@@ -667,15 +659,34 @@ def create_api(
     @app.websocket("/ws/telemetry")
     async def ws_telemetry(ws: WebSocket) -> None:
         """Streams the /api/state record at ``?hz=`` (1..60, default 20) messages per
-        second. Messages from the client are read and ignored."""
-        if not _token_ok(ws.headers, ws.query_params):
-            try:
-                await ws.send_denial_response(
-                    FiniteJSONResponse({"detail": AUTH_HELP}, status_code=401)
-                )
-            except RuntimeError:  # server without the denial-response extension
-                await ws.close(code=1008, reason="unauthorized: pass ?token=<token>")
+        second. ``seq`` counts the periods since the connection opened: a client that
+        cannot keep up gets fewer messages (``seq`` skips the ones it missed, never a
+        backlog); one whose socket takes nothing for WS_SEND_TIMEOUT_S is closed (code
+        1013). Beyond ``max_subscribers`` the handshake gets a 503. Messages from the
+        client are read and ignored."""
+        if not _token_ok(ws.headers, ws.query_params, ws.cookies):
+            await _deny(ws, 401, AUTH_HELP, "unauthorized: pass ?token=<token>")
             return
+        if load["ws_subscribers"] >= max_subscribers:
+            load["ws_refused_busy"] += 1
+            msg = f"server busy: {max_subscribers} telemetry subscribers already; retry later"
+            await _deny(ws, 503, msg, msg)
+            return
+        load["ws_subscribers"] += 1
+        try:
+            await _stream(ws)
+        finally:
+            load["ws_subscribers"] -= 1
+
+    async def _deny(ws: WebSocket, status: int, detail: str, reason: str) -> None:
+        try:
+            await ws.send_denial_response(
+                FiniteJSONResponse({"detail": detail}, status_code=status)
+            )
+        except RuntimeError:  # server without the denial-response extension
+            await ws.close(code=1008 if status == 401 else 1013, reason=reason[:120])
+
+    async def _stream(ws: WebSocket) -> None:
         await ws.accept()
         raw_hz = ws.query_params.get("hz", str(WS_HZ_DEFAULT))
         try:
@@ -702,19 +713,31 @@ def create_api(
 
         reader = asyncio.ensure_future(drain())
         loop = asyncio.get_running_loop()
-        due = loop.time()
+        t0 = loop.time()
         seq = 0
         try:
             while not reader.done():
-                snapshot = await run_in_threadpool(_state, WS_METRICS_MAX_AGE_S)
-                snapshot["seq"] = seq
-                seq += 1
-                try:
-                    await ws.send_text(dumps(snapshot))
+                text = snapshots.peek() or await run_in_threadpool(snapshots.get)
+                try:  # the shared document with this subscriber's seq spliced in
+                    await asyncio.wait_for(
+                        ws.send_text(f'{text[:-1]},"seq":{seq}}}'), WS_SEND_TIMEOUT_S
+                    )
+                except TimeoutError:
+                    load["ws_dropped_slow"] += 1
+                    with suppress(Exception):
+                        await asyncio.wait_for(
+                            ws.close(code=1013, reason="too slow: messages not taken"), 1.0
+                        )
+                    client_closed = True
+                    break
                 except (WebSocketDisconnect, RuntimeError, OSError):
                     break
-                due = max(due + period, loop.time())
-                await asyncio.wait({reader}, timeout=max(0.0, due - loop.time()))
+                # the next period not yet begun: a late send skips the ones it missed
+                now_seq = int((loop.time() - t0) / period) + 1
+                if now_seq > seq + 1:
+                    load["ws_skipped"] += now_seq - seq - 1
+                seq = max(seq + 1, now_seq)
+                await asyncio.wait({reader}, timeout=max(0.0, t0 + seq * period - loop.time()))
         except WebSocketDisconnect:
             pass
         finally:
@@ -726,7 +749,7 @@ def create_api(
                     await ws.close()
 
     # ------------------------------------------------------------------ pages
-    def _landing() -> str:
+    def _landing(bad_token: bool = False) -> str:
         page = static_dir / "index.html"
         try:
             text = page.read_text(encoding="utf-8")
@@ -749,10 +772,22 @@ def create_api(
             if labs_dir.is_dir()
             else '<span class="muted">Teaching labs (not installed)</span>'
         )
-        return text.replace("<!--VISER_LINK-->", link).replace("<!--LABS_LINK-->", labs)
+        page = text.replace("<!--VISER_LINK-->", link).replace("<!--LABS_LINK-->", labs)
+        if bad_token:
+            page = page.replace('data-bad-token="0"', 'data-bad-token="1"')
+        return page
 
-    @app.get("/", include_in_schema=False, response_class=HTMLResponse)
-    def index() -> HTMLResponse:
+    @app.get("/", include_in_schema=False, response_model=None)
+    def index(request: Request) -> HTMLResponse | RedirectResponse:
+        """The landing page (open). ``?token=`` (its token form) stores a good token in
+        the cookie the 3D view's gate uses too, and drops it from the address."""
+        given = request.query_params.get("token")
+        if token is not None and given is not None:
+            if token_ok(token, {}, {"token": given}, None):
+                r = RedirectResponse("/", status_code=303)
+                r.set_cookie(COOKIE, given, httponly=True, samesite="strict", path="/")
+                return r
+            return HTMLResponse(_landing(bad_token=True), status_code=401)
         return HTMLResponse(_landing())
 
     @app.get("/labs", include_in_schema=False, response_model=None)

@@ -102,7 +102,7 @@ def build_parser() -> argparse.ArgumentParser:
     sv.add_argument("--port", type=int, default=8080, help="3D view (viser) port")
     sv.add_argument("--api-port", type=int, default=8000, help="landing page + REST API port")
     sv.add_argument("--robot", choices=("panda", "wrist"), default="panda")
-    sv.add_argument("--token", help="require this token on control endpoints")
+    sv.add_argument("--token", help="require this token on every route but /api/health")
     sv.add_argument(
         "--physics",
         choices=("process", "thread"),

@@ -79,18 +79,28 @@ class TelemetryReader:
                 for name, lane in self.lanes.items()
             }
 
+    def _window_copy(self, rows: np.ndarray, seconds: float, ticks: int) -> np.ndarray:
+        """A copy of the rows of the last ``seconds`` up to tick ``ticks``, oldest first:
+        the same rows as ``rows[_window_index(...)]``, copied as at most two contiguous
+        blocks (a gather of 20 000 rows took tens of ms)."""
+        n = min(ticks, self.capacity - self.read_margin, round(seconds / self.dt))
+        if n <= 0:
+            return rows[:0].copy()
+        end = ticks % self.capacity
+        start = end - n
+        if start >= 0:
+            return rows[start:end].copy()
+        return np.concatenate([rows[start % self.capacity :], rows[:end]])
+
     def running_metrics(self, seconds: float = WINDOW_S) -> dict[str, dict[str, Any]]:
-        """Peak/RMS force, human work and RMSEs over the last ``seconds``. Copies only
-        the columns it needs while holding the lock."""
+        """Peak/RMS force, human work and RMSEs over the last ``seconds``. Copies the
+        window while holding the lock, computes outside it."""
         with self.lock:
-            tel = {}
-            idx = self._window_index(seconds, self.tick_count)
-            for name, lane in self.lanes.items():
-                sl = lane.layout.slices()
-                cols = np.concatenate([np.arange(sl[f].start, sl[f].stop) for f in _METRIC_FIELDS])
-                sub = np.full((idx.size, lane.rows.shape[1]), np.nan)
-                sub[:, cols] = lane.rows[np.ix_(idx, cols)]
-                tel[name] = self._lane_telemetry(name, lane, sub)
+            ticks = self.tick_count
+            tel = {
+                name: self._lane_telemetry(name, lane, self._window_copy(lane.rows, seconds, ticks))
+                for name, lane in self.lanes.items()
+            }
         from hri_core.metrics import lane_metrics
 
         out = {}
@@ -103,22 +113,4 @@ class TelemetryReader:
         return out
 
 
-_METRIC_FIELDS = (
-    "t",
-    "x_Hd",
-    "x",
-    "xd",
-    "xdd",
-    "x_hat",
-    "x_d",
-    "xd_d",
-    "xdd_d",
-    "f",
-    "tau",
-    "q",
-    "qd",
-    "theta",
-    "flags",
-    "sim_warnings",
-)
 _RUNNING_METRICS = ("peak_abs_force", "rms_force", "human_work", "estimation_rmse", "tracking_rmse")

@@ -311,8 +311,9 @@ def serve(
         )
     if demo.token is not None:
         print(
-            "  the 3D view and the control endpoints need this run's token (printed only "
-            "here): open the 3D view link above; for the API send the header "
+            "  the 3D view, the landing page's data and every API endpoint but /api/health "
+            "need this run's token (printed only here): open the 3D view link above, enter "
+            "it on the landing page, or for the API send the header "
             "'Authorization: Bearer <token>' or add '?token=<token>'."
         )
         print(f"  token: {demo.token}")

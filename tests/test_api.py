@@ -34,6 +34,8 @@ def make(
 ) -> tuple[LiveSession, TestClient]:
     rec = (tmp / "recordings") if tmp is not None else None
     session = LiveSession(robot, recordings_dir=rec)
+    kw.setdefault("latest_max_age_s", 0.0)  # exact state after each hand-made tick
+    kw.setdefault("metrics_max_age_s", 0.0)
     return session, TestClient(create_api(session, **kw))
 
 
@@ -506,13 +508,15 @@ def test_token_required_on_control_endpoints(
     assert r.status_code == 200, r.text
 
 
-def test_token_mode_reads_stay_open() -> None:
+def test_token_mode_guards_reads_too() -> None:
+    """Reads need the token as well (tests/test_token_mode.py checks every route)."""
     session, client = make(token=TOKEN)
     ticks(session, 3)
     assert client.get("/api/health").status_code == 200
-    assert client.get("/api/state").status_code == 200
-    assert client.get("/api/params").status_code == 200
-    assert client.get("/api/info").json()["auth_required"] is True
+    for url in ("/api/state", "/api/params", "/api/info", "/api/recordings"):
+        assert client.get(url).status_code == 401, url
+    info = client.get("/api/info", headers={"Authorization": f"Bearer {TOKEN}"}).json()
+    assert info["auth_required"] is True
     assert client.post("/api/record/stop").status_code == 401
     ok = client.post("/api/record/stop", headers={"Authorization": f"bearer {TOKEN}"})
     assert ok.status_code == 409  # authorised, but nothing is recording
@@ -593,8 +597,10 @@ def test_static_files_and_labs(tmp_path: Path) -> None:
 
 def test_openapi_docs() -> None:
     _, client = make(token=TOKEN)
-    assert client.get("/docs").status_code == 200
-    spec = client.get("/openapi.json").json()
+    auth = {"Authorization": f"Bearer {TOKEN}"}
+    assert client.get("/docs").status_code == 401  # token mode: the docs too
+    assert client.get("/docs", headers=auth).status_code == 200
+    spec = client.get("/openapi.json", headers=auth).json()
     for path in (
         "/api/health",
         "/api/state",
