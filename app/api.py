@@ -494,10 +494,11 @@ def create_api(
             }
 
     @app.get("/api/state", tags=["status"], responses=_doc(StateOut))
-    def state() -> Response:
+    async def state() -> Response:
         """The newest telemetry record of both lanes (at most 20 ms old) plus running
         metrics over the telemetry window (20 s; refreshed every second)."""
-        return Response(snapshots.get(), media_type="application/json")
+        text = snapshots.peek() or await run_in_threadpool(snapshots.get)
+        return Response(text, media_type="application/json")
 
     # ------------------------------------------------------------------ params
     @app.get("/api/params", tags=["params"], responses=_doc(ParamsOut))

@@ -89,14 +89,22 @@ class _Updater(threading.Thread):
         self._stop_event.set()
         self.join(2.0)
 
+    def _watched(self) -> bool:
+        """Someone has the 3D view open. With nobody, drawing the arms 60 times a second
+        (~3 ms each, holding the GIL) only slowed the API down (issue #17); a browser that
+        connects gets the scene as last drawn and live updates from the next frame."""
+        get_clients = getattr(getattr(self.view, "server", None), "get_clients", None)
+        return get_clients is None or bool(get_clients())
+
     def run(self) -> None:
         next_scene = next_panel = time.perf_counter()
         while not self._stop_event.is_set():
             now = time.perf_counter()
             try:
                 if now >= next_scene:
-                    self.view.update_scene()
-                    self.scene_updates += 1
+                    if self._watched():
+                        self.view.update_scene()
+                        self.scene_updates += 1
                     next_scene = max(next_scene + 1.0 / SCENE_HZ, now)
                 if now >= next_panel:
                     self.view.update_panels()

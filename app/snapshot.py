@@ -47,7 +47,8 @@ class StateSnapshots:
         self._metrics: dict[str, Any] | None = None
         self._metrics_key: tuple[int, int] | None = None
         self._metrics_wall = -1e9
-        self._refreshing = False
+        self._refresher: threading.Thread | None = None
+        self._wanted = threading.Event()
         self.builds = 0  # documents built so far (benchmarks and tests read it)
         self.metric_builds = 0
         self.errors = 0  # background metric refreshes that failed
@@ -88,9 +89,8 @@ class StateSnapshots:
         m = self._metrics
         same_gen = self._metrics_key is not None and self._metrics_key[1] == key[1]
         if m is not None and same_gen and (self._metrics_key == key or self.metrics_max_age_s > 0):
-            if now - self._metrics_wall >= self.metrics_max_age_s and not self._refreshing:
-                self._refreshing = True
-                threading.Thread(target=self._refresh, name="state-metrics", daemon=True).start()
+            if now - self._metrics_wall >= self.metrics_max_age_s:
+                self._wake_refresher()
             return m
         return self._compute_metrics()  # the first, after a rebuild, or exact mode
 
@@ -102,10 +102,21 @@ class StateSnapshots:
         self.metric_builds += 1
         return value
 
-    def _refresh(self) -> None:
-        try:
-            self._compute_metrics()
-        except Exception:  # the next read retries; never kill a reader for a metric
-            self.errors += 1
-        finally:
-            self._refreshing = False
+    def _wake_refresher(self) -> None:
+        # one long-lived thread: a new thread per refresh made glibc spread the 20 s
+        # window copies (~12 MB each) over many malloc arenas; RSS grew by ~170 MB
+        if self._refresher is None:
+            self._refresher = threading.Thread(
+                target=self._refresh_loop, name="state-metrics", daemon=True
+            )
+            self._refresher.start()
+        self._wanted.set()
+
+    def _refresh_loop(self) -> None:
+        while True:
+            self._wanted.wait()
+            self._wanted.clear()
+            try:
+                self._compute_metrics()
+            except Exception:  # the next read retries; never fail a reader for a metric
+                self.errors += 1
