@@ -88,9 +88,9 @@ class Server:
     def __init__(self, extra: list[str] | None = None) -> None:
         self.api = free_port()
         self.workdir = tempfile.TemporaryDirectory(prefix="bench-load-")
+        cmd = [sys.executable, "-m", "app.cli", "serve", "--port", str(free_port())]
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "app.cli", "serve", "--port", str(free_port())]
-            + ["--api-port", str(self.api), *(extra or [])],
+            [*cmd, "--api-port", str(self.api), *(extra or [])],
             cwd=self.workdir.name,
             env=dict(os.environ, PYTHONPATH=str(REPO)),
             stdout=subprocess.DEVNULL,
