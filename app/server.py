@@ -26,6 +26,7 @@ from hri_core.errors import HriError
 
 SCENE_HZ = 60.0
 PANEL_HZ = 20.0
+MAX_CONNECTIONS = 256  # open API connections + tasks (uvicorn's limit_concurrency)
 
 
 def _is_loopback(host: str) -> bool:
@@ -226,7 +227,15 @@ def start_demo(
         classroom=room.status if room is not None else None,
     )
     config = uvicorn.Config(
-        app, host=host, port=api_port, log_level="warning", access_log=False, lifespan="off"
+        app,
+        host=host,
+        port=api_port,
+        log_level="warning",
+        access_log=False,
+        lifespan="off",
+        # a backstop on open connections (idle keep-alives included): beyond it uvicorn
+        # answers 503; app.guard bounds the requests and subscribers below that
+        limit_concurrency=MAX_CONNECTIONS,
     )
     userver = uvicorn.Server(config)
     api_thread = threading.Thread(target=userver.run, name="uvicorn", daemon=True)
