@@ -625,12 +625,9 @@ def create_api(
     )
     def record_stop() -> RecordStopOut:
         with record_lock:
-            try:
-                rec = session.stop_recording()
-            except ConfigError:
-                raise HTTPException(
-                    409, "no recording is running; POST /api/record/start first"
-                ) from None
+            if session.recording is None:
+                raise HTTPException(409, "no recording is running; POST /api/record/start first")
+            rec = session.stop_recording()  # ConfigError (disk full, ...) -> 422 naming it
         return RecordStopOut(id=rec.id, url=f"/api/recordings/{rec.id}.csv", rows=rec.samples)
 
     @app.get("/api/recordings", tags=["recordings"], response_model=list[RecordingOut])

@@ -39,7 +39,7 @@ from pathlib import Path
 from typing import Any
 
 REPO = Path(__file__).resolve().parent.parent
-CLIENT_HZ = 20.0  # [req/s] per REST client: 10 GET /api/state + 10 PUT /api/handle
+CLIENT_HZ = 10.0  # [req/s] per REST client: 5 GET /api/state + 5 PUT /api/handle
 WS_HZ = 20.0  # [messages/s] asked by each subscriber (the server's default)
 SEQ = re.compile(r'"seq":(\d+)\}$')
 
@@ -295,6 +295,8 @@ def run(
         r0, r1 = h0["realtime"], h1["realtime"]
         ticks = r1["ticks"] - r0["ticks"]
         late = r1["late_ticks"] - r0["late_ticks"]
+        # the physics' own wall clock between the two reads (its last tick's time)
+        span = r1["heartbeat_s"] - r0["heartbeat_s"]
         served = sum(tally.status.values())
         out = {
             "subscribers": subscribers,
@@ -303,7 +305,7 @@ def run(
             "seconds": round(wall, 1),
             "ticks": ticks,
             "late_fraction": late / ticks if ticks else math.nan,
-            "sim_over_wall": ticks * 1e-3 / wall,
+            "sim_over_wall": ticks * 1e-3 / span if span > 0 else math.nan,
             "resyncs": r1["resyncs"] - r0["resyncs"],
             "physics_restarts": r1["restarts"],
             "rate_served": served / wall,

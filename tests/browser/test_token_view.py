@@ -58,10 +58,38 @@ def test_view_with_token_shows_the_demo(token_server, browser, artifacts) -> Non
     page.close()
 
 
-def test_api_controls_need_the_token_too(token_server) -> None:  # type: ignore[no-untyped-def]
+def test_api_controls_and_reads_need_the_token_too(token_server) -> None:  # type: ignore[no-untyped-def]
     api = token_server.api
-    home = json.loads(urllib.request.urlopen(api + "/api/state", timeout=5).read())["home"]
+    auth = {"Authorization": f"Bearer {TOKEN}"}
+    assert _status(api + "/api/state") == 401 and _status(api + "/api/recordings") == 401
+    req = urllib.request.Request(api + "/api/state", headers=auth)
+    home = json.loads(urllib.request.urlopen(req, timeout=5).read())["home"]
     body = {"x_Hd": home}
     assert _status(api + "/api/handle", data=body) == 401
-    auth = {"Authorization": f"Bearer {TOKEN}"}
     assert _status(api + "/api/handle", headers=auth, data=body) == 200
+
+
+def test_landing_page_asks_for_the_token_and_keeps_it(token_server, browser, artifacts) -> None:  # type: ignore[no-untyped-def]
+    """The landing page shows its token form while /api/state says 401; after the token
+    is entered the live status fills in, and a reload keeps it (the cookie)."""
+    page = browser.new_page(viewport={"width": 1000, "height": 900})
+    page.goto(token_server.api + "/")
+    page.wait_for_selector("#token-box:not([hidden])", timeout=30_000)
+    assert "locked" in page.inner_text("#status-line")
+    page.screenshot(path=str(artifacts / "landing_token_prompt.png"), timeout=90_000)
+    page.fill("#token-box input[name=token]", "wrong-token")
+    page.click("#token-box button")
+    page.wait_for_selector("#token-wrong:not([hidden])", timeout=30_000)
+    page.fill("#token-box input[name=token]", TOKEN)
+    page.click("#token-box button")
+    page.wait_for_function(
+        "document.getElementById('status-line').textContent.includes('t = ')", timeout=30_000
+    )
+    assert page.is_hidden("#token-box") and TOKEN not in page.url
+    page.reload()
+    page.wait_for_function(
+        "document.getElementById('status-line').textContent.includes('t = ')", timeout=30_000
+    )
+    page.screenshot(path=str(artifacts / "landing_token_unlocked.png"), timeout=90_000)
+    assert page.goto(token_server.api + "/api/recordings").status == 200  # the cookie
+    page.close()
