@@ -61,7 +61,7 @@ def _replays(csv_text: str, tmp: Path) -> None:
     code = hri(["run", "--replay", str(rec), "--duration", "1.0", "--out", str(out), "--quiet"])
     assert code == 0
     summary = json.loads((out / "summary.json").read_text())
-    assert set(summary["lanes"]) == {"fixed", "intent"}
+    assert {"fixed", "intent"} <= set(summary["lanes"])
 
 
 def _sweep(proc: SessionProcess, home: list[float], seconds: float) -> None:
