@@ -730,11 +730,11 @@ def create_api(
                     break
                 except (WebSocketDisconnect, RuntimeError, OSError):
                     break
-                # the next period not yet begun: a late send skips the ones it missed
-                now_seq = int((loop.time() - t0) / period) + 1
-                if now_seq > seq + 1:
-                    load["ws_skipped"] += now_seq - seq - 1
-                seq = max(seq + 1, now_seq)
+                # the next message is the current period's: a late send skips the ones
+                # whose periods have passed meanwhile (down-sampling, never a backlog)
+                nxt = max(seq + 1, int((loop.time() - t0) / period))
+                load["ws_skipped"] += nxt - seq - 1
+                seq = nxt
                 await asyncio.wait({reader}, timeout=max(0.0, t0 + seq * period - loop.time()))
         except WebSocketDisconnect:
             pass
