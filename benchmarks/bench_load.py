@@ -345,6 +345,53 @@ def run(
             srv.stop()
 
 
+def service_times(n: int = 300) -> dict[str, dict[str, float]]:
+    """The routes' own cost, without the network and the other clients: ``n``
+    sequential requests per route through the ASGI app in this process, over a live
+    Panda session in its own physics process. Per route: p50 latency and CPU time of
+    this process per request [ms]."""
+    import httpx
+
+    from app.api import create_api
+    from app.session_process import SessionProcess
+
+    with tempfile.TemporaryDirectory() as tmp:
+        session = SessionProcess("panda", recordings_dir=Path(tmp))
+        try:
+            session.wait_ready()
+            app = create_api(session, stats=session.stats)
+            home = session.home.tolist()
+
+            async def measure() -> dict[str, dict[str, float]]:
+                out = {}
+                transport = httpx.ASGITransport(app=app)
+                async with httpx.AsyncClient(transport=transport, base_url="http://t") as c:
+                    calls = {
+                        "state": lambda: c.get("/api/state"),
+                        "health": lambda: c.get("/api/health"),
+                        "handle": lambda: c.put("/api/handle", json={"x_Hd": home}),
+                    }
+                    await calls["state"]()  # the first builds the metrics
+                    for name, call in calls.items():
+                        lat = []
+                        cpu0 = time.process_time()
+                        for _ in range(n):
+                            t0 = time.perf_counter()
+                            r = await call()
+                            lat.append(time.perf_counter() - t0)
+                            assert r.status_code == 200, r.text
+                            await asyncio.sleep(0.005)  # ~realistic spacing
+                        out[name] = {
+                            "p50_ms": 1e3 * percentile(lat, 0.5),
+                            "cpu_ms_per_request": 1e3 * (time.process_time() - cpu0) / n,
+                        }
+                return out
+
+            return asyncio.run(measure())
+        finally:
+            session.stop()
+
+
 HEAD = (
     f"{'subs':>4} {'req/s':>6} {'served':>6} {'late%':>6} {'sim/wall':>8} "
     f"{'state p50':>9} {'p99':>6} {'handle p50':>10} {'p99':>6} {'5xx':>4} {'503':>4} "
@@ -377,7 +424,19 @@ def main() -> None:
     ap.add_argument("--rate", type=float, nargs="+", default=[50.0, 200.0])
     ap.add_argument("--seconds", type=float, default=30.0)
     ap.add_argument("--stalled", type=int, default=0, help="subscribers that never read")
+    ap.add_argument(
+        "--service", action="store_true", help="only the routes' own cost (in-process ASGI)"
+    )
     args = ap.parse_args()
+    if args.service:
+        res = service_times()
+        for name, v in res.items():
+            print(
+                f"{name:>7}: p50 {v['p50_ms']:.2f} ms, CPU {v['cpu_ms_per_request']:.2f} ms"
+                " per request (this process; includes the client's share)"
+            )
+        print(json.dumps(res))
+        return
     for n in args.subscribers:
         if not 0 <= n <= 50:
             ap.error("--subscribers: 0..50")
