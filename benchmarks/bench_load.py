@@ -24,6 +24,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import base64
+import contextlib
 import json
 import math
 import os
@@ -134,6 +135,7 @@ class Tally:
     ws_received: list[int] = field(default_factory=list)
     ws_dropped: list[int] = field(default_factory=list)
     ws_closed_early: int = 0
+    ws_close_codes: Counter[str] = field(default_factory=Counter)  # of the early closes
     ws_refused: int = 0
 
 
@@ -213,8 +215,15 @@ async def subscriber(base: str, end: float, tally: Tally) -> None:
     except InvalidStatus:
         tally.ws_refused += 1
         return
-    except (ConnectionClosed, OSError):
+    except ConnectionClosed as exc:
         tally.ws_closed_early += 1
+        who = "by server" if exc.rcvd is not None else "by client"
+        code = exc.rcvd.code if exc.rcvd is not None else (exc.sent.code if exc.sent else None)
+        reason = (exc.rcvd or exc.sent).reason if (exc.rcvd or exc.sent) else ""
+        tally.ws_close_codes[f"{code} {who} {reason}".strip()] += 1
+    except OSError as exc:
+        tally.ws_closed_early += 1
+        tally.ws_close_codes[type(exc).__name__] += 1
     tally.ws_received.append(got)
     tally.ws_dropped.append(0 if first is None or last is None else last - first + 1 - got)
 
@@ -326,6 +335,7 @@ def run(
             ),
             "ws_dropped": sum(tally.ws_dropped),
             "ws_closed_early": tally.ws_closed_early,
+            "ws_close_codes": dict(tally.ws_close_codes),
             "ws_refused": tally.ws_refused,
             "server": h1.get("server"),
             "rss_mib": {
@@ -445,6 +455,10 @@ def main() -> None:
             ap.error("--rate: 0..200 requests/s in all")
     if not 1 <= args.seconds <= 600:
         ap.error("--seconds: 1..600")
+    # the server runs at nice -10 where allowed (app.server); so does the load generator,
+    # or on a busy machine it measures its own starvation rather than the server
+    with contextlib.suppress(PermissionError, OSError):
+        os.setpriority(os.PRIO_PROCESS, 0, -10)
     srv = Server()
     try:
         print(HEAD, flush=True)
