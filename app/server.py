@@ -26,6 +26,7 @@ from hri_core.errors import HriError
 
 SCENE_HZ = 60.0
 PANEL_HZ = 20.0
+MAX_CONNECTIONS = 256  # open API connections + tasks (uvicorn's limit_concurrency)
 
 
 def _is_loopback(host: str) -> bool:
@@ -89,14 +90,22 @@ class _Updater(threading.Thread):
         self._stop_event.set()
         self.join(2.0)
 
+    def _watched(self) -> bool:
+        """Someone has the 3D view open. With nobody, drawing the arms 60 times a second
+        (~3 ms each, holding the GIL) only slowed the API down (issue #17); a browser that
+        connects gets the scene as last drawn and live updates from the next frame."""
+        get_clients = getattr(getattr(self.view, "server", None), "get_clients", None)
+        return get_clients is None or bool(get_clients())
+
     def run(self) -> None:
         next_scene = next_panel = time.perf_counter()
         while not self._stop_event.is_set():
             now = time.perf_counter()
             try:
                 if now >= next_scene:
-                    self.view.update_scene()
-                    self.scene_updates += 1
+                    if self._watched():
+                        self.view.update_scene()
+                        self.scene_updates += 1
                     next_scene = max(next_scene + 1.0 / SCENE_HZ, now)
                 if now >= next_panel:
                     self.view.update_panels()
@@ -218,7 +227,15 @@ def start_demo(
         classroom=room.status if room is not None else None,
     )
     config = uvicorn.Config(
-        app, host=host, port=api_port, log_level="warning", access_log=False, lifespan="off"
+        app,
+        host=host,
+        port=api_port,
+        log_level="warning",
+        access_log=False,
+        lifespan="off",
+        # a backstop on open connections (idle keep-alives included): beyond it uvicorn
+        # answers 503; app.guard bounds the requests and subscribers below that
+        limit_concurrency=MAX_CONNECTIONS,
     )
     userver = uvicorn.Server(config)
     api_thread = threading.Thread(target=userver.run, name="uvicorn", daemon=True)
@@ -251,6 +268,7 @@ class _InProcess:
 
     def stop(self) -> None:
         self.thread.stop()
+        self.session.close()
 
     def reset_stats(self) -> None:
         self.thread.reset_stats()
@@ -310,8 +328,9 @@ def serve(
         )
     if demo.token is not None:
         print(
-            "  the 3D view and the control endpoints need this run's token (printed only "
-            "here): open the 3D view link above; for the API send the header "
+            "  the 3D view, the landing page's data and every API endpoint but /api/health "
+            "need this run's token (printed only here): open the 3D view link above, enter "
+            "it on the landing page, or for the API send the header "
             "'Authorization: Bearer <token>' or add '?token=<token>'."
         )
         print(f"  token: {demo.token}")
