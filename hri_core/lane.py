@@ -37,9 +37,9 @@ from .rbfnn import Estimator, RbfParams
 from .rest_policy import (
     N_RP,
     N_STATE,
-    RP_DEAD,
     R_FIXED,
     REST_POLICIES,
+    RP_DEAD,
     AssistParams,
     RestPolicy,
     pack_rest_params,

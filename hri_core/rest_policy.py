@@ -150,17 +150,9 @@ def rest_step(
             for i in range(nh):
                 state[S_FLP, i] += rp[RP_FLP] * (f[i] - state[S_FLP, i])
                 f[i] = state[S_FLP, i]
-        # conditional integration: no adaptation while the rest point sits on its leash
-        # or on the workspace margin and the force pushes it further out
-        for i in range(nh):
-            out = ref[0, i] - x[i]
-            if leash > 0.0 and abs(out) >= leash * 0.999 and out * f[i] > 0.0:
-                alpha = 0.0
-            if has_box:
-                lo = box[0, i] - rp[RP_WSM]
-                hi = box[1, i] + rp[RP_WSM]
-                if (ref[0, i] <= lo and f[i] < 0.0) or (ref[0, i] >= hi and f[i] > 0.0):
-                    alpha = 0.0
+        # conditional integration (below): no push and no adaptation on an axis whose
+        # rest point sits on its leash or on the workspace margin while the force pushes
+        # it further out
         if rp[RP_OSC_ON] > 0.0:
             # oscillation guard (after Dimeas & Aspragathos 2016): the ratio of the
             # handle's velocity power above the voluntary band (2nd-order high-pass) to
@@ -190,6 +182,15 @@ def rest_step(
     fin = np.empty(nh)
     for i in range(nh):
         fin[i] = g * f[i]
+        if robust:
+            out = ref[0, i] - x[i]
+            if leash > 0.0 and abs(out) >= leash * 0.999 and out * f[i] > 0.0:
+                fin[i] = 0.0
+            if has_box:
+                lo = box[0, i] - rp[RP_WSM]
+                hi = box[1, i] + rp[RP_WSM]
+                if (ref[0, i] <= lo and f[i] < 0.0) or (ref[0, i] >= hi and f[i] > 0.0):
+                    fin[i] = 0.0
     paused = estimator_step(
         W,
         centers,
@@ -212,20 +213,26 @@ def rest_step(
     )
     if paused > 0:
         flags |= FLAG_DEAD_ZONE
-    if robust and has_box:
-        # braking zone: the rest point slows to a stop at the box edge (grown by the
-        # margin) with at most edge_deceleration, v² <= 2 a d, instead of hitting it
+    if robust:
+        # braking zones: the rest point slows to a stop at the box edge (grown by the
+        # margin) and at the end of its leash ahead of the handle, decelerating at most
+        # edge_deceleration (v² <= 2 a d) instead of stopping dead (a torque step)
         for i in range(nh):
             v = ref[1, i]
-            d = (box[1, i] + rp[RP_WSM] - ref[0, i]) if v > 0.0 else (
-                ref[0, i] - box[0, i] + rp[RP_WSM]
-            )
-            vmax = math.sqrt(2.0 * rp[RP_BRAKE] * max(d, 0.0))
+            room = math.inf
+            if has_box:
+                edge = box[1, i] + rp[RP_WSM] if v > 0.0 else box[0, i] - rp[RP_WSM]
+                room = abs(edge - ref[0, i]) if (edge - ref[0, i]) * v >= 0.0 else 0.0
+            if leash > 0.0:
+                ahead = (ref[0, i] - x[i]) * (1.0 if v > 0.0 else -1.0)
+                room = min(room, max(leash - ahead, 0.0))
+            vmax = math.sqrt(2.0 * rp[RP_BRAKE] * room)
             if abs(v) > vmax:
                 v_new = math.copysign(vmax, v)
-                ref[2, i] = (v_new - v) / dt + ref[2, i]
+                ref[2, i] += (v_new - v) / dt
                 ref[1, i] = v_new
-    if robust:  # the leash and the workspace margin bound the rest point
+        # hard bounds: the box and the leash (a rest point left behind a fast handle is
+        # pulled along; its velocity is kept)
         for i in range(nh):
             lo = -math.inf
             hi = math.inf
@@ -235,12 +242,5 @@ def rest_step(
             if has_box:
                 lo = max(lo, box[0, i] - rp[RP_WSM])
                 hi = min(hi, box[1, i] + rp[RP_WSM])
-            if ref[0, i] < lo:
-                ref[0, i] = lo
-                ref[1, i] = max(ref[1, i], 0.0)
-                ref[2, i] = 0.0
-            elif ref[0, i] > hi:
-                ref[0, i] = hi
-                ref[1, i] = min(ref[1, i], 0.0)
-                ref[2, i] = 0.0
+            ref[0, i] = min(max(ref[0, i], lo), hi)
     return flags
