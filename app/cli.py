@@ -40,28 +40,42 @@ def _progress_printer(enabled: bool):  # type: ignore[no-untyped-def]
 
 def cmd_run(args: argparse.Namespace) -> int:
     from hri_core.run import run_scenario
-    from hri_core.scenario import load_scenario, replay_scenario
+    from hri_core.scenario import load_scenario, replay_scenario, resolve_scenario_path
 
     overrides = list(args.set or [])
     if args.duration is not None:
         overrides.append(f"duration={args.duration}")
+    # a shipped scenario by its bare name (the one the GUI and API use) or a file path
+    path = resolve_scenario_path(args.scenario) if args.scenario else None
     if args.replay:
-        sc = replay_scenario(Path(args.replay), base=args.scenario, overrides=overrides)
+        sc = replay_scenario(Path(args.replay), base=path, overrides=overrides)
     else:
-        if not args.scenario:
-            raise HriError("give a scenario file (or --replay REC.csv)")
-        sc = load_scenario(args.scenario, overrides)
+        if path is None:
+            raise HriError("give a scenario (a shipped name or a TOML file), or --replay REC.csv")
+        sc = load_scenario(path, overrides)
     out = Path(args.out) if args.out else Path("runs") / sc.name
     long_run = sc.duration >= 5.0 and not args.quiet and sys.stderr.isatty()
     result = run_scenario(sc, progress=_progress_printer(long_run))
-    summary = result.write(out)
+    summary = result.write(out, telemetry=args.telemetry, every=args.every)
     if not args.quiet:
         print(result.table())
+        files = ["summary.json", *([summary["telemetry"]] if summary["telemetry"] else [])]
         print(
             f"real-time factor {result.meta['real_time_factor']:.1f}x; wrote {out}/"
-            f"summary.json, telemetry.csv, {', '.join(summary['figures'])}"
+            f"{', '.join(files + summary['figures'])}"
         )
     return 0
+
+
+def _steps(text: str) -> int:
+    """``--every``: a whole number of steps >= 1."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a whole number of steps, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {n}")
+    return n
 
 
 def cmd_bench(args: argparse.Namespace) -> int:
@@ -119,7 +133,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sv.set_defaults(fn=cmd_serve)
     r = sub.add_parser("run", help="run a scenario headless: both lanes, metrics, figures")
-    r.add_argument("scenario", nargs="?", help="scenario TOML file")
+    r.add_argument(
+        "scenario",
+        nargs="?",
+        help="a shipped scenario by name (e.g. paper_time_varying) or a scenario TOML file",
+    )
     r.add_argument("--out", help="output folder (default runs/<scenario name>)")
     r.add_argument(
         "--set",
@@ -132,6 +150,21 @@ def build_parser() -> argparse.ArgumentParser:
         "--replay",
         metavar="REC.csv",
         help="replay a recorded handle path (the scenario, if given, is the base)",
+    )
+    r.add_argument(
+        "--telemetry",
+        choices=("csv", "parquet", "none"),
+        default="csv",
+        help="telemetry file: csv (default; fine for short runs), parquet (~6x smaller, "
+        "signals as float32: for long runs and replays) or none",
+    )
+    r.add_argument(
+        "--every",
+        type=_steps,
+        default=1,
+        metavar="N",
+        help="write every N-th step to the telemetry file (default 1: all; metrics and "
+        "figures always use every step)",
     )
     r.add_argument("--quiet", action="store_true", help="print nothing on success")
     r.set_defaults(fn=cmd_run)

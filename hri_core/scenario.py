@@ -210,17 +210,63 @@ class ScenarioFile(_Strict):
         return v
 
 
+def _fields_at(loc: tuple[Any, ...]) -> list[str]:
+    """The keys allowed in the table at ``loc`` (a path of keys into :class:`ScenarioFile`;
+    list indices are skipped), for spelling suggestions; [] if not a table."""
+    model: Any = ScenarioFile
+    for part in loc:
+        if isinstance(part, int):
+            continue
+        field = model.model_fields.get(part) if isinstance(model, type) else None
+        if field is None:
+            return []
+        ann = field.annotation
+        # unwrap Optional / list[...] to the table's model, if any
+        for arg in (ann, *getattr(ann, "__args__", ())):
+            if isinstance(arg, type) and issubclass(arg, BaseModel):
+                model = arg
+                break
+            inner = getattr(arg, "__args__", ())
+            sub = next((a for a in inner if isinstance(a, type) and issubclass(a, BaseModel)), None)
+            if sub is not None:
+                model = sub
+                break
+        else:
+            return []
+    return list(model.model_fields) if isinstance(model, type) else []
+
+
+def _did_you_mean(loc: tuple[Any, ...]) -> str | None:
+    """The closest allowed key to the unknown last key of ``loc`` (``G_HH`` → ``G_H``)."""
+    import difflib
+
+    if not loc or not isinstance(loc[-1], str):
+        return None
+    close = difflib.get_close_matches(loc[-1], _fields_at(loc[:-1]), n=1, cutoff=0.6)
+    return close[0] if close else None
+
+
 def _format_validation(exc: ValidationError) -> ConfigError:
-    err = exc.errors()[0]
+    errors = exc.errors()
+    # A misspelt key shows up as an unknown key *and* the missing key it was meant to be;
+    # report the spelling (with a suggestion), which is the cause.
+    err = next(
+        (e for e in errors if e["type"] == "extra_forbidden" and _did_you_mean(e["loc"])),
+        errors[0],
+    )
     key = ".".join(str(p) for p in err["loc"]) or "(top level)"
     msg = err["msg"]
+    inp = err.get("input")
     if err["type"] == "extra_forbidden":
-        msg = "unknown key (check the spelling; see scenarios/README.md for the keys)"
+        hint = _did_you_mean(err["loc"])
+        msg = f"unknown key; did you mean {hint}?" if hint else "unknown key"
+        msg += " (see scenarios/README.md for the keys)"
     elif err["type"] == "missing":
         msg = "required key is missing"
-    inp = err.get("input")
     if err["type"] not in ("missing", "extra_forbidden") and not isinstance(inp, dict):
         msg += f" (got {inp!r})"
+    if err["type"] == "list_type" and isinstance(inp, int | float) and not isinstance(inp, bool):
+        msg += f"; a per-axis value is a list, one entry per human axis: write [{inp!r}]"
     return ConfigError(msg, key=key)
 
 
@@ -587,11 +633,18 @@ def resolve_scenario_path(name_or_path: str | Path, base_dir: Path | None = None
     shipped = SCENARIO_DIR / f"{stem}.toml"
     if p.parent == Path(".") and shipped.is_file():
         return shipped
+    import difflib
+
+    names = shipped_scenarios()
+    close = difflib.get_close_matches(stem, names, n=1, cutoff=0.6)
+    hint = f"did you mean {close[0]}? " if close else ""
     raise ConfigError(
-        f"no scenario file or shipped scenario named {str(name_or_path)!r}; shipped: "
-        + ", ".join(shipped_scenarios()),
+        f"no scenario file or shipped scenario named {str(name_or_path)!r}; {hint}shipped: "
+        + ", ".join(names),
         key="scenario",
     )
+
+
 DEFAULT_REPLAY_BASE = {1: "paper_time_varying.toml", 3: "panda_reach.toml"}
 
 

@@ -121,27 +121,35 @@ class RunResult:
             "meta": self.meta,
         }
 
-    def write(self, out: Path) -> dict[str, Any]:
-        """Write ``summary.json``, ``telemetry.csv`` and the figures into ``out``."""
+    def write(self, out: Path, telemetry: str = "csv", every: int = 1) -> dict[str, Any]:
+        """Write ``summary.json``, the telemetry (``telemetry.csv``, ``telemetry.parquet``
+        or none, every ``every``-th step: :func:`write_telemetry`) and the figures into
+        ``out``."""
         from .plots import plot_run
 
         out.mkdir(parents=True, exist_ok=True)
         summary = self.summary()
         (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False))
-        self.to_csv(out / "telemetry.csv")
+        written = write_telemetry(self, out, telemetry, every)
+        summary["telemetry"] = written.name if written is not None else None
         summary["figures"] = [str(p.name) for p in plot_run(self, out)]
         (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False))
         return summary
 
-    def to_csv(self, path: Path) -> None:
-        """Both lanes side by side, one row per step: ``fixed.x_0, ..., intent.x_0, ...``."""
+    def columns(self, every: int = 1) -> tuple[list[str], np.ndarray]:
+        """Both lanes side by side, one row per ``every``-th step: the header
+        (``fixed.x_0, ..., intent.x_0, ...``) and the (rows, columns) values."""
         header: list[str] = []
         blocks: list[np.ndarray] = []
         for name, tel in self.lanes.items():
             cols, rows = tel.to_columns(prefix=f"{name}.")
             header += cols
-            blocks.append(rows)
-        data = np.hstack(blocks)
+            blocks.append(rows[::every])
+        return header, np.hstack(blocks)
+
+    def to_csv(self, path: Path, every: int = 1) -> None:
+        """Both lanes side by side (:meth:`columns`), as CSV with 9 significant digits."""
+        header, data = self.columns(every)
         with path.open("w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(header)
@@ -173,7 +181,86 @@ class RunResult:
                 v = s["lanes"][n].get(key)
                 cells.append(f"{'—':>14}" if v is None else f"{v:>14.4g}")
             lines.append(f"{label:<24}" + "".join(cells) + f"   {unit}")
+        # ratios: one value (intent / fixed), in the intent column, same alignment
+        ratio_labels = {
+            "peak_abs_force_intent_over_fixed": "peak |f| intent/fixed",
+            "rms_force_intent_over_fixed": "RMS f intent/fixed",
+            "human_work_intent_over_fixed": "work intent/fixed",
+        }
         for key, v in s["ratios"].items():
             if v is not None:
-                lines.append(f"{key:<40} {v:.3f}")
+                label = ratio_labels.get(key, key)
+                lines.append(f"{label:<24}" + " " * 14 * (len(names) - 1) + f"{v:>14.3f}   ratio")
         return "\n".join(lines)
+
+
+# ======================================================================================
+# telemetry files: CSV for small runs, Parquet for long ones, optionally thinned
+# ======================================================================================
+TELEMETRY_FORMATS = ("csv", "parquet", "none")
+
+
+def write_telemetry(run: RunResult, out: Path, fmt: str = "csv", every: int = 1) -> Path | None:
+    """Write ``out/telemetry.<fmt>`` (``fmt`` one of :data:`TELEMETRY_FORMATS`; "none"
+    writes nothing) with every ``every``-th step (1: all). Returns the file written.
+
+    Parquet holds the same columns, typed: ``t`` as float64 (exact), ``flags`` and
+    ``sim_warnings`` as int64, every other signal as float32 (7 significant digits, a
+    relative 6e-8: far below the sensor noise and the integrator's own error; the CSV
+    prints 9). Stored column by column with byte-stream-split encoding and zstd, a run is
+    ~6x smaller than its CSV (tests/test_telemetry_files.py). Published atomically
+    (:mod:`hri_core.atomic`)."""
+    from .atomic import atomic_path
+    from .errors import ConfigError
+
+    if fmt not in TELEMETRY_FORMATS:
+        raise ConfigError(f"one of {', '.join(TELEMETRY_FORMATS)}, got {fmt!r}", key="telemetry")
+    if isinstance(every, bool) or not isinstance(every, int) or every < 1:
+        raise ConfigError(f"a whole number of steps >= 1, got {every!r}", key="every")
+    if fmt == "none":
+        return None
+    path = out / f"telemetry.{fmt}"
+    with atomic_path(path) as tmp:
+        if fmt == "csv":
+            run.to_csv(tmp, every)
+        else:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+
+            header, data = run.columns(every)
+            table = pa.table(
+                {name: _parquet_column(name, data[:, j]) for j, name in enumerate(header)}
+            )
+            pq.write_table(table, tmp, compression="zstd", use_dictionary=False,
+                           use_byte_stream_split=True)  # fmt: skip
+    return path
+
+
+_EXACT = ("t",)  # float64 in Parquet
+_COUNTS = ("flags", "sim_warnings")  # int64 in Parquet
+
+
+def _parquet_column(name: str, col: np.ndarray) -> np.ndarray:
+    """The stored type of one telemetry column (see :func:`write_telemetry`)."""
+    base = name.rsplit(".", 1)[-1]
+    if base in _EXACT:
+        return col
+    if base in _COUNTS:
+        return col.astype(np.int64)
+    return col.astype(np.float32)
+
+
+def read_telemetry(path: Path) -> tuple[list[str], np.ndarray]:
+    """Header and (rows, columns) values, as float64, of a ``telemetry.csv`` or
+    ``telemetry.parquet`` written by :func:`write_telemetry`."""
+    path = Path(path)
+    if path.suffix == ".parquet":
+        import pyarrow.parquet as pq
+
+        table = pq.read_table(path)
+        cols = [np.asarray(c.to_numpy(), dtype=float) for c in table.columns]
+        return list(table.column_names), np.column_stack(cols)
+    with path.open(newline="") as fh:
+        header = next(csv.reader(fh))
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    return header, data
