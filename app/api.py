@@ -48,6 +48,7 @@ from starlette.websockets import WebSocketDisconnect, WebSocketState
 from hri_core.errors import ConfigError
 from hri_core.run import axis_names
 
+from .api_docs import install_offline_docs
 from .live_params import LiveParams, ParamsUpdate
 from .session import HandleBusy, LiveSession
 
@@ -368,7 +369,10 @@ def create_api(
         ),
         version="0.1.0",
         default_response_class=FiniteJSONResponse,
+        docs_url=None,  # served from local files below: /docs works offline
+        redoc_url=None,
     )
+    install_offline_docs(app)
     app.state.session = session
     metrics = _MetricsCache(session)
     scenario_cache: dict[Path, tuple[float, ScenarioOut]] = {}

@@ -19,6 +19,39 @@ COLORS = {"fixed": "tab:blue", "intent": "tab:orange"}
 LABELS = {"fixed": "fixed-rest impedance", "intent": "intention estimation"}
 
 
+def force_label(force_unit: str, axis: str, n_axes: int) -> str:
+    """y-label of one human-force axis: "torque f [N·m]" on the 1-DOF wrist (the axis is
+    an angle, the force a torque), "f_x [N]" on a Cartesian axis."""
+    if n_axes == 1:
+        return f"{'torque' if force_unit == 'N·m' else 'force'} f [{force_unit}]"
+    return f"f_{axis} [{force_unit}]"
+
+
+def estimate_caption(run: RunResult) -> str:
+    """What x̂_Hd on the position figure is, and where it ended against the target."""
+    tel = run.lanes.get("intent")
+    if tel is None or tel.t.size == 0:
+        return ""
+    pu = tel.position_unit
+    end = ", ".join(
+        f"{a}: x̂_Hd {xh:.3g} vs x_Hd {xt:.3g} {pu}"
+        for a, xh, xt in zip(tel.axis_names, tel["x_hat"][-1], tel["x_Hd"][-1], strict=False)
+    )
+    head = f"At the end ({end}). "
+    if run.meta.get("estimator_centers") == "paper":
+        return head + (
+            "Why x̂_Hd need not settle on x_Hd: with the paper's centres (all μ_k = 0) the RBF "
+            "network collapses to one basis function repeated p times, so x̂_Hd = Σ_k w_k·s(r) "
+            "with r = (f, x, ẋ): a force integrator (its rate ∝ f) whose value also moves with "
+            "x, not an estimate of the position x_Hd. The handle x reaches x_Hd because f "
+            "drives x̂_Hd until f ≈ 0; where x̂_Hd then sits depends on x and the force history."
+        )
+    return head + (
+        "x̂_Hd = Ŵᵀ S(r) is the RBF network's output from f, x, ẋ (eq. 11-18), "
+        "not a measurement of x_Hd."
+    )
+
+
 def plot_run(run: RunResult, out: Path) -> list[Path]:
     lanes = run.lanes
     first = next(iter(lanes.values()))
@@ -54,7 +87,10 @@ def plot_run(run: RunResult, out: Path) -> list[Path]:
     axes[0, 0].legend(loc="best", fontsize=8)
     axes[0, 0].set_title(f"{run.scenario}: handle position (cf. paper Figs. 4, 6)")
     axes[-1, 0].set_xlabel("time [s]")
-    fig.tight_layout()
+    note = estimate_caption(run)
+    fig.tight_layout(rect=(0, 0.11 if note else 0, 1, 1))
+    if note:
+        fig.text(0.01, 0.01, note, fontsize=7.5, va="bottom", ha="left", wrap=True, color="0.25")
     paths.append(out / "position.png")
     fig.savefig(paths[-1], dpi=110)
     plt.close(fig)
@@ -69,7 +105,7 @@ def plot_run(run: RunResult, out: Path) -> list[Path]:
                 tel.t, tel["f"][:, i], color=COLORS.get(name), lw=1.4, label=LABELS.get(name, name)
             )
         ax.axhline(0.0, color="k", lw=0.6)
-        ax.set_ylabel(f"f {ax_names[i]} [{fu}]")
+        ax.set_ylabel(force_label(fu, ax_names[i], nh))
         ax.grid(alpha=0.3)
     if nh > 1:
         ax = axes[nh, 0]

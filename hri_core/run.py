@@ -80,6 +80,7 @@ def run_scenario(
         "real_time_factor": ((steps - 1) * sc.dt) / wall if wall > 0 else None,
         "controller": sc.spec.controller.kind,
         "estimator_alpha": first.config.estimator.alpha,
+        "estimator_centers": c if isinstance(c := first.config.estimator.centers, str) else "list",
         "paper_conditions_met": getattr(first.config.controller, "meets_paper_conditions", None),
         "description": sc.spec.description,
     }
