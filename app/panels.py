@@ -15,20 +15,20 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 import viser
 
-from hri_core.errors import ConfigError
 from hri_core.telemetry_layout import Layout
 
+from .display import clean, fmt, fmt_list, y_range
 from .viz_assets import HEX
 
 WINDOW_S = 15.0  # [s] shown in the charts and used for the running metrics
 N_POINTS = 300  # samples per series (15 s at 20 Hz); ~2.4 MB/s to each browser (Panda)
 CHART_H = 150  # [px]
+LAG_REFETCH_S = 1.0  # [s] a window this far behind the session clock is fetched anew
 LANE_TITLES = {"fixed": "Fixed-rest impedance", "intent": "Intention estimation"}
 LANE_BLURB = {
     "fixed": "Rest position x_d = x₀ (where the hand started): the robot is a load; "
@@ -146,6 +146,7 @@ class SessionHistories:
         self.session = session
         self.lanes_ref: Any = None
         self.hist: dict[str, LaneHistory] = {}
+        self.resets_seen = getattr(session, "resets", 0)
 
     def poll(self) -> bool:
         """Fetch new rows; returns True if the window was cleared (session rebuilt)."""
@@ -156,9 +157,18 @@ class SessionHistories:
             self.lanes_ref = lanes
             self.hist = {name: LaneHistory(lane.layout, s.dt) for name, lane in lanes.items()}
             cleared = True
+        resets = getattr(s, "resets", 0)
+        if resets != self.resets_seen:  # a cheap reset (t back to 0): a fresh window
+            self.resets_seen = resets
+            for h in self.hist.values():
+                h.clear()
+            cleared = True
         last = max((h.last_t for h in self.hist.values()), default=-math.inf)
         now = float(s.t)
-        if now < last - 1e-9:  # time went backwards without a rebuild we saw: start over
+        # Time went backwards without a rebuild we saw, or the window lags the session's
+        # clock (missed rows: the charts would show another time than the status line):
+        # start over from the session's own window.
+        if now < last - 1e-9 or (math.isfinite(last) and now - last > LAG_REFETCH_S):
             for h in self.hist.values():
                 h.clear()
             last = -math.inf
@@ -190,27 +200,27 @@ _SCALES = {"x": {"time": False, "auto": True}, "y": {"auto": True}}
 _AXES = ({"size": 28}, {"size": 56})
 
 
-def _step(v: float) -> float:
+def step_for(v: float) -> float:
     """Spinner step: a tenth of the value's decade (0.1 for 1..9.9, 10 for 100..999)."""
     a = abs(v)
     return 10.0 ** (math.floor(math.log10(a)) - 1) if a > 0 and math.isfinite(a) else 0.01
-
-
-def _fmt(v: float | None, unit: str, digits: int = 3) -> str:
-    if v is None or not math.isfinite(v):
-        return "–"
-    return f"{v:.{digits}g} {unit}"
 
 
 class LanePanel:
     """A dockable panel (viser ``gui.add_panel``) with one lane's charts and metrics."""
 
     def __init__(
-        self, server: viser.ViserServer, session: Any, lane: str, dock_below: Any = None
+        self,
+        server: viser.ViserServer,
+        session: Any,
+        lane: str,
+        dock_below: Any = None,
+        width: float | None = None,
     ) -> None:
         self.server = server
         self.lane = lane
         self._drawn: tuple[Any, int] = (None, -1)
+        self.y_ranges: dict[int, tuple[float, float]] = {}  # chart id → its y-range
         info = session.info
         self.nh, self.nq = info.n_human, info.nq
         self.fu, self.pu = info.force_unit, info.position_unit
@@ -225,6 +235,10 @@ class LanePanel:
         # (seen in headless Chromium under load).
         if dock_below is not None:
             self.panel.dock_below(dock_below)
+        else:  # the first of the right-hand column
+            self.panel.dock_right()
+            if width is not None:
+                self.panel.set_width(width)
         with tab:
             gui.add_markdown(f"<span style='color:{accent}'>■</span> {LANE_BLURB[lane]}")
             self.metrics_md = gui.add_markdown("*waiting for data…*")
@@ -296,6 +310,22 @@ class LanePanel:
     def remove(self) -> None:
         self.panel.remove()
 
+    def _push(self, plot: Any, t: np.ndarray, cols: list[np.ndarray], unit: str) -> None:
+        """Chart data with residues below the display threshold as 0, and a y-range at
+        least :data:`app.display.MIN_SPAN` wide (rescaled only when the data leave the
+        current range or would fill less than a third of it: fewer scale messages)."""
+        cols = [clean(c, unit) for c in cols]
+        plot.data = (t, *cols)
+        want = y_range(cols, unit)
+        cur = self.y_ranges.get(id(plot))
+        if cur is not None:
+            lo, hi = cur
+            inside = lo <= want[0] and want[1] <= hi
+            if inside and (want[1] - want[0]) * 3 >= hi - lo:
+                return
+        self.y_ranges[id(plot)] = want
+        plot.scales = {"x": _SCALES["x"], "y": {"auto": False, "range": list(want)}}
+
     def update(self, h: LaneHistory) -> None:
         """Push the charts; yields the GIL between charts (see :func:`_yield_gil`)."""
         if h.rows.shape[0] < 2 or (h is self._drawn[0] and h.version == self._drawn[1]):
@@ -303,11 +333,9 @@ class LanePanel:
         self._drawn = (h, h.version)
         t = h.field("t")
         f = h.field("f")
-        if self.nh > 1:
-            fdata = (t, *f.T, np.linalg.norm(f, axis=1))
-        else:
-            fdata = (t, f[:, 0])
-        self.force_plot.data = fdata
+        fu, pu = self.fu, self.pu
+        fcols = [*f.T, np.linalg.norm(f, axis=1)] if self.nh > 1 else [f[:, 0]]
+        self._push(self.force_plot, t, fcols, fu)
         _yield_gil()
         x_Hd, x = h.field("x_Hd"), h.field("x")
         x_hat = h.field("x_hat") if self.lane == "intent" else None
@@ -315,385 +343,26 @@ class LanePanel:
             cols = [x_Hd[:, i], x[:, i]]
             if x_hat is not None:
                 cols.append(x_hat[:, i])
-            p.data = (t, *cols)
+            self._push(p, t, cols, pu)
             _yield_gil()
-        self.tau_plot.data = (t, *h.field("tau").T)
+        self._push(self.tau_plot, t, list(h.field("tau").T), "N·m")
         _yield_gil()
         if self.theta_plot is not None:
-            self.theta_plot.data = (t, *h.field("theta").T)
+            self._push(self.theta_plot, t, list(h.field("theta").T), "")
         if self.w_plot is not None:
-            self.w_plot.data = (t, *h.field("W_norm").T)
+            self._push(self.w_plot, t, list(h.field("W_norm").T), "")
         m = h.metrics()
-        pu = self.pu
         lines = [
-            f"**Last {m['seconds']:.1f} s** · peak ‖f‖ **{_fmt(m['peak_abs_force'], self.fu)}**"
-            f" · RMS ‖f‖ **{_fmt(m['rms_force'], self.fu)}**",
-            f"human work ∫|f·ẋ|dt **{_fmt(m['human_work'], 'J')}**"
-            f" · RMS ‖x − x_Hd‖ {_fmt(m['tracking_rmse'], pu)}",
+            f"**Last {m['seconds']:.1f} s** · peak ‖f‖ **{fmt(m['peak_abs_force'], fu)}**"
+            f" · RMS ‖f‖ **{fmt(m['rms_force'], fu)}**",
+            f"human work ∫|f·ẋ|dt **{fmt(m['human_work'], 'J')}**"
+            f" · RMS ‖x − x_Hd‖ {fmt(m['tracking_rmse'], pu)}",
         ]
         if self.lane == "intent":
             th = h.rows[-1, h.sl["theta"]]
             wn = h.rows[-1, h.sl["W_norm"]]
             lines.append(
-                f"RMS ‖x̂_Hd − x_Hd‖ {_fmt(m['estimation_rmse'], pu)}"
-                f" · θ̂ = [{', '.join(f'{v:.3g}' for v in th)}]"
-                f" · ‖Ŵ‖ = [{', '.join(f'{v:.3g}' for v in wn)}]"
+                f"RMS ‖x̂_Hd − x_Hd‖ {fmt(m['estimation_rmse'], pu)}"
+                f" · θ̂ = {fmt_list(th)} · ‖Ŵ‖ = {fmt_list(wn)}"
             )
         self.metrics_md.content = "  \n".join(lines)
-
-
-# ======================================================================================
-# controls
-# ======================================================================================
-# (field, label, hint, unit panda, unit wrist)
-PARAM_FIELDS: tuple[tuple[str, str, str, str, str], ...] = (
-    ("G_H", "G_H human stiffness", "limb stiffness (eq. 8)", "N/m", "N·m/rad"),
-    ("C_H", "C_H human damping", "limb damping (eq. 8)", "N·s/m", "N·m·s/rad"),
-    ("M_d", "M_d target inertia", "target impedance (eq. 7)", "kg", "kg·m²"),
-    ("C_d", "C_d target damping", "target impedance (eq. 7)", "N·s/m", "N·m·s/rad"),
-    ("G_d", "G_d target stiffness", "target impedance (eq. 7); 0 as in the paper", "N/m",
-     "N·m/rad"),
-    ("alpha", "α adaptation rate", "estimator rate (eq. 18), per second", "m/(N·s)",
-     "rad/(N·m·s)"),
-    ("p", "p RBF nodes", "network size (structural: restarts both lanes)", "", ""),
-    ("dead_zone", "dead zone |f|", "adaptation pauses below this force (Remark 5)", "N",
-     "N·m"),
-)  # fmt: skip
-NUMERIC = tuple(f[0] for f in PARAM_FIELDS)
-LEGEND = (
-    "<small>**Scene:** <span style='color:#8e44ad'>●</span> x_Hd, the human's intended "
-    "position (wire sphere: where the handle is; x_Hd follows it smoothly) · "
-    "<span style='color:#f39c12'>●</span> x̂_Hd, the robot's estimate (intent lane) · "
-    "spring and arrow: the human's force on the handle, green → yellow → red "
-    "(0 → 20 N Panda, 0 → 0.5 N·m wrist) · small sphere: the handle (TCP).</small>"
-)
-
-
-class ControlPanel:
-    """Controls and status in viser's main control panel."""
-
-    def __init__(
-        self,
-        server: viser.ViserServer,
-        session: Any,
-        stats: Callable[[], dict],
-        on_robot_change: Callable[[], None],
-        hist: Callable[[], dict[str, LaneHistory]],
-    ) -> None:
-        self.server = server
-        self.session = session
-        self.stats = stats
-        self.on_robot_change = on_robot_change
-        self.hist = hist
-        self._last_recording: tuple[str, bytes] | None = None
-        self._prev_stats: tuple[float, int, int, int] | None = None
-        self._late_recent = 0.0
-        self._synced: dict[str, Any] = {}
-        self._params_ref: Any = None
-        gui = server.gui
-        gui.set_panel_label("HRI intent · Li & Ge 2014")
-
-        # status, comparison and legend: their own panel (docked by DemoView)
-        self.status_panel = gui.add_panel()
-        with self.status_panel.add_tab("Status", viser.Icon.ACTIVITY):
-            self.status_md = gui.add_markdown("starting…")
-            self.compare_md = gui.add_markdown("")
-            gui.add_markdown(LEGEND)
-
-        self.msg_md = gui.add_markdown("")
-        self.btn_pause = gui.add_button("Pause", icon=viser.Icon.PLAYER_PAUSE)
-        self.btn_reset = gui.add_button("Reset", icon=viser.Icon.REFRESH, color="gray")
-        self.robot_dd = gui.add_dropdown(
-            "Robot", ("panda", "wrist"), initial_value=session.robot,
-            hint="panda: 7-DOF Franka (3 human axes); wrist: the paper's 1-DOF wrist",
-        )  # fmt: skip
-
-        with gui.add_folder("Autoplay a scenario", expand_by_default=True):
-            names = tuple(session.scenario_names()) or ("(none)",)
-            self.scenario_dd = gui.add_dropdown("Scenario", names, initial_value=names[0])
-            self.btn_play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY)
-            self.btn_stop_auto = gui.add_button("Stop autoplay", color="gray")
-
-        with gui.add_folder("Record the human's intention", expand_by_default=True):
-            self.btn_rec = gui.add_button("Record", icon=viser.Icon.PLAYER_RECORD, color="red")
-            self.btn_rec_stop = gui.add_button(
-                "Stop & download CSV", icon=viser.Icon.DOWNLOAD, disabled=True
-            )
-            self.btn_dl = gui.add_button("Download last recording", disabled=True, color="gray")
-
-        with gui.add_folder("Parameters", expand_by_default=False):
-            p = session.target_params
-            self.inputs: dict[str, Any] = {}
-            for key, label, hint, _u1, _u2 in PARAM_FIELDS:
-                val = getattr(p, key)
-                if key == "p":
-                    self.inputs[key] = gui.add_number(label, int(val), step=1, hint=hint)
-                else:
-                    h = gui.add_number(label, float(val), step=_step(float(val)), hint=hint)
-                    h.precision = 6  # typed values keep their digits (step sets the spinner)
-                    self.inputs[key] = h
-            self.inner_dd = gui.add_dropdown(
-                "Inner loop", ("adaptive", "model_based"), initial_value=p.inner_loop,
-                hint="adaptive robust controller (eq. 28-29) or computed torque with the model",
-            )  # fmt: skip
-            self.teach_cb = gui.add_checkbox(
-                "Teaching mode", p.teaching_mode,
-                hint="Panda: bound the handle speed to 0.25 m/s (ISO/TS 15066 reduced speed)",
-            )  # fmt: skip
-            self.units_md = gui.add_markdown("")
-            self.btn_apply = gui.add_button("Apply", icon=viser.Icon.CHECK)
-            self.btn_revert = gui.add_button("Revert to running values", color="gray")
-        self._sync_params(force=True)
-
-        self.btn_pause.on_click(self._pause_clicked)
-        self.btn_reset.on_click(lambda _e: self._guard(self._reset))
-        self.robot_dd.on_update(self._robot_selected)
-        self.btn_play.on_click(lambda _e: self._guard(self._play))
-        self.btn_stop_auto.on_click(lambda _e: self._guard(self._stop_autoplay))
-        self.btn_rec.on_click(lambda _e: self._guard(self._record))
-        self.btn_rec_stop.on_click(lambda e: self._guard(lambda: self._stop_record(e.client)))
-        self.btn_dl.on_click(lambda e: self._guard(lambda: self._download(e.client)))
-        self.btn_apply.on_click(lambda _e: self._guard(self._apply))
-        self.btn_revert.on_click(lambda _e: self._guard(lambda: self._sync_params(force=True)))
-
-    # ---------------------------------------------------------------- messages
-    def info(self, text: str) -> None:
-        self.msg_md.content = f"ℹ️ {text}" if text else ""
-
-    def error(self, text: str) -> None:
-        if len(text) > 320:
-            text = text[:320] + "…"
-        self.msg_md.content = f"<span style='color:#c0392b'>**⚠ {text}**</span>"
-
-    def _guard(self, fn: Callable[[], Any]) -> None:
-        try:
-            fn()
-        except ConfigError as exc:
-            self.error(str(exc))
-
-    # ---------------------------------------------------------------- callbacks
-    def _pause_clicked(self, _e: Any) -> None:
-        if self.session.paused:
-            self.session.resume()
-            self.info("resumed")
-        else:
-            self.session.pause()
-            self.info("paused")
-        self._sync_pause()
-
-    def _sync_pause(self) -> None:
-        paused = bool(self.session.paused)
-        label = "Resume" if paused else "Pause"
-        if self.btn_pause.label != label:
-            self.btn_pause.label = label
-            self.btn_pause.icon = viser.Icon.PLAYER_PLAY if paused else viser.Icon.PLAYER_PAUSE
-
-    def _reset(self) -> None:
-        self.session.reset()
-        self.info("both lanes reset to rest at the start position")
-
-    def _robot_selected(self, e: Any) -> None:
-        if e.client_id is None:  # our own sync, not the user
-            return
-        robot = self.robot_dd.value
-        if robot == self.session.robot:
-            return
-        try:
-            self.session.update_params({"robot": robot})
-        except ConfigError as exc:
-            self.error(str(exc))
-            self.robot_dd.value = self.session.robot
-            return
-        self.on_robot_change()
-        self._sync_params(force=True)
-        self.info(f"switched to the {robot}; both lanes restarted at rest")
-
-    def _play(self) -> None:
-        name = self.scenario_dd.value
-        robot_before = self.session.robot
-        out = self.session.play_scenario(name)
-        if self.session.robot != robot_before:
-            self.on_robot_change()
-        self._sync_params(force=True)
-        self.info(f"playing {out['scenario']} ({out['duration_s']:.0f} s, {out['robot']})")
-
-    def _stop_autoplay(self) -> None:
-        lat = self.session.latest()
-        if lat.get("autoplay") is None:
-            self.info("no autoplay is running")
-            return
-        self.session.set_handle(lat["x_Hd"], source="browser")  # any handle input stops it
-        self.info("autoplay stopped; the handle holds the current intention")
-
-    def _record(self) -> None:
-        if self.session.recording is not None:
-            self.info("already recording")
-            return
-        rid = self.session.start_recording()
-        self.btn_rec_stop.disabled = False
-        self.btn_rec.disabled = True
-        self.info(f"recording x_Hd(t) as {rid}")
-
-    def _stop_record(self, client: Any) -> None:
-        rec = self.session.stop_recording()
-        self.btn_rec_stop.disabled = True
-        self.btn_rec.disabled = False
-        data = rec.path.read_bytes()
-        self._last_recording = (rec.path.name, data)
-        self.btn_dl.disabled = False
-        self._download(client)
-        self.info(
-            f"saved {rec.path} ({rec.samples} samples); replay with `hri run --replay {rec.path}`"
-        )
-
-    def _download(self, client: Any) -> None:
-        if self._last_recording is None:
-            self.info("nothing recorded yet")
-            return
-        name, data = self._last_recording
-        target = client if client is not None else self.server
-        target.send_file_download(name, data, save_immediately=True)
-
-    def _apply(self) -> None:
-        cur = self.session.target_params
-        changes: dict[str, Any] = {}
-        for key in NUMERIC:
-            v = self.inputs[key].value
-            if v != getattr(cur, key):
-                changes[key] = v
-        if self.inner_dd.value != cur.inner_loop:
-            changes["inner_loop"] = self.inner_dd.value
-        if bool(self.teach_cb.value) != bool(getattr(cur, "teaching_mode", False)):
-            changes["teaching_mode"] = bool(self.teach_cb.value)
-        if not changes:
-            self.info("nothing changed")
-            return
-        try:
-            self.session.update_params(changes)
-        except ConfigError as exc:
-            self._sync_params(force=True)  # state unchanged: show what is running
-            self.error(f"nothing was changed: {exc}")
-            return
-        self._sync_params(force=True)
-        self.info(f"applied {', '.join(sorted(changes))}: {self.session.message}")
-
-    # ---------------------------------------------------------------- syncing
-    def _sync_params(self, force: bool = False) -> None:
-        """GUI values ← session.target_params; without ``force`` only for inputs the user
-        has not edited since the last sync."""
-        p = self.session.target_params
-        if not force and p == self._params_ref:
-            return
-        self._params_ref = p
-        for key in NUMERIC:
-            h = self.inputs[key]
-            new = int(getattr(p, key)) if key == "p" else float(getattr(p, key))
-            if force or h.value == self._synced.get(key, h.value):
-                h.value = new
-                if key != "p":
-                    h.step = _step(new)
-            self._synced[key] = new
-        if force or self.inner_dd.value == self._synced.get("inner_loop", self.inner_dd.value):
-            self.inner_dd.value = p.inner_loop
-        self._synced["inner_loop"] = p.inner_loop
-        teach = bool(getattr(p, "teaching_mode", False))
-        if force or self.teach_cb.value == self._synced.get("teaching_mode", teach):
-            self.teach_cb.value = teach
-        self._synced["teaching_mode"] = teach
-        panda = self.session.robot == "panda"
-        units = ", ".join(f"{k}: {u1 if panda else u2}" for k, _l, _h, u1, u2 in PARAM_FIELDS if u1)
-        self.units_md.content = (
-            f"<small>Units ({self.session.robot}): {units}. Values are checked on the server; "
-            "continuous ones ramp in over 0.5 s; p, the inner loop and teaching mode "
-            "restart both lanes."
-            "</small>"
-        )
-
-    def update(self, lat: dict[str, Any]) -> None:
-        """Status line, flags, button states (called by the 20 Hz panel refresh) from
-        ``lat`` = ``session.latest()``."""
-        s = self.session
-        self._sync_pause()
-        if self.robot_dd.value != s.robot:
-            self.robot_dd.value = s.robot
-        self._sync_params()
-        rec_running = s.recording is not None
-        self.btn_rec.disabled = rec_running
-        self.btn_rec_stop.disabled = not rec_running
-
-        st = self.stats() or {}
-        now = time.monotonic()
-        ticks, late = int(st.get("ticks", 0)), int(st.get("late_ticks", 0))
-        resyncs = int(st.get("resyncs", 0))
-        if self._prev_stats is not None:
-            t0, k0, l0, r0 = self._prev_stats
-            if now - t0 >= 1.0:
-                dk = ticks - k0
-                self._late_recent = (late - l0) / dk if dk > 0 else 0.0
-                self._resync_recent = resyncs - r0
-                self._prev_stats = (now, ticks, late, resyncs)
-        else:
-            self._prev_stats = (now, ticks, late, resyncs)
-            self._resync_recent = 0
-        rtf = float(st.get("real_time_factor", 0.0))
-        parts = [
-            f"**t = {lat['t']:.1f} s** · RTF **{rtf:.2f}** · late ticks "
-            f"{100 * self._late_recent:.1f} % (last s), "
-            f"{100 * float(st.get('late_fraction', 0)):.2f} % total · "
-            f"tick {float(st.get('tick_time_us_median', 0)):.0f} µs"
-        ]
-        behind = (
-            bool(st.get("behind"))
-            or (not lat["paused"] and 0.0 < rtf < 0.95)
-            or self._late_recent > 0.05
-            or getattr(self, "_resync_recent", 0) > 0
-        )
-        if st.get("alive") is False:
-            parts.append(
-                "<span style='color:#c0392b'>**⚠ the physics process is not running**</span>"
-            )
-        elif lat["paused"]:
-            parts.append("⏸ **paused**")
-        elif behind:
-            parts.append(
-                "<span style='color:#c0392b'>**⚠ physics is falling behind real time**</span>"
-            )
-        if st.get("restarts"):
-            parts.append(f"physics process restarted {int(st['restarts'])}×")
-        src = lat.get("handle_source", "none")
-        extra = f"autoplay **{lat['autoplay']}**" if lat.get("autoplay") else f"handle: {src}"
-        if lat.get("handle_owner"):
-            extra += f" (held by {lat['handle_owner']})"
-        if lat.get("recording"):
-            extra += " · ⏺ recording"
-        parts.append(extra)
-        for name in ("fixed", "intent"):
-            rec = lat["lanes"].get(name)
-            flags = ", ".join(rec["flag_names"]) if rec and rec["flag_names"] else "ok"
-            color = "#c0392b" if flags != "ok" else "#27ae60"
-            parts.append(f"{LANE_TITLES[name]}: <span style='color:{color}'>{flags}</span>")
-        self.status_md.content = "  \n".join(parts)
-
-        hist = self.hist()
-        if "fixed" in hist and "intent" in hist:
-            mf, mi = hist["fixed"].metrics(), hist["intent"].metrics()
-            fu = s.info.force_unit
-            noise = 0.01 * (20.0 if s.info.force_unit == "N" else 0.5)  # 1 % of full scale
-            if mf["rms_force"] > noise and mf["seconds"] > 0.5:
-                red = 100.0 * (1.0 - mi["rms_force"] / mf["rms_force"])
-                wred = (
-                    100.0 * (1.0 - mi["human_work"] / mf["human_work"])
-                    if mf["human_work"] > 1e-12
-                    else float("nan")
-                )
-                self.compare_md.content = (
-                    f"**Human effort, last {min(mf['seconds'], WINDOW_S):.0f} s**, intention "
-                    f"estimation vs fixed rest: RMS ‖f‖ {_fmt(mi['rms_force'], fu)} vs "
-                    f"{_fmt(mf['rms_force'], fu)} (**{-red:+.0f} %**)"
-                    + (f"; human work **{-wred:+.0f} %**" if math.isfinite(wred) else "")
-                )
-            else:
-                self.compare_md.content = (
-                    "*Drag the purple handle (or play a scenario) and compare how hard the "
-                    "human has to pull in each lane.*"
-                )

@@ -51,7 +51,9 @@ import viser.transforms as vtf
 from hri_core.errors import ConfigError
 
 from . import viz_assets as va
-from .panels import LANE_TITLES, ControlPanel, LaneHistory, LanePanel, SessionHistories
+from .controls import ControlPanel
+from .framing import frame
+from .panels import LANE_TITLES, LaneHistory, LanePanel, SessionHistories
 
 PANEL_W = 390  # [px] width of the two docked columns
 LANE_Y = {"fixed": -0.55, "intent": 0.55}  # [m] base of each arm, scene y
@@ -64,10 +66,26 @@ DRAG_MAX_STILL_S = 30.0  # [s] a drag with no browser event for this long is let
 WRIST_HINGE_Z = 0.45  # [m]
 WRIST_PLATE = (0.30, 0.10, 0.02)  # [m] length (along the lever), width, thickness
 WRIST_AXIS = (0.0, -1.0, 0.0)  # the URDF's joint axis: q > 0 lifts the plate's tip
-CAMERA = {
-    "panda": ((1.55, -0.45, 1.0), (0.15, 0.0, 0.5)),
-    "wrist": ((1.0, -1.1, 0.85), (0.1, 0.0, 0.4)),
+# The camera looks from this side (camera minus target, any length) ...
+VIEW_DIRECTION = {"panda": (1.4, -0.45, 0.5), "wrist": (0.9, -1.1, 0.45)}
+# ... and frames this box [m] (scene frame): both arms on their plinths, their reach
+# with the handle moved ±0.4 m, and the lane labels above them (issue #14, item 3).
+FRAME_BOX = {
+    "panda": ((-0.3, -0.95, 0.0), (0.8, 0.95, 1.3)),
+    "wrist": ((-0.25, -0.8, 0.0), (0.45, 0.8, 1.0)),
 }
+DEFAULT_ASPECT = 578 / 768  # the 3D canvas between the side panels at 1366×768
+
+
+def frame_points(robot: str) -> np.ndarray:
+    """The 8 corners of ``FRAME_BOX[robot]``."""
+    lo, hi = (np.asarray(v, dtype=float) for v in FRAME_BOX[robot])
+    return np.array([[(lo, hi)[i >> k & 1][k] for k in range(3)] for i in range(8)])
+
+
+def camera_for(robot: str, fov_v: float, aspect: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(position, look_at)`` framing both arms of ``robot`` on a canvas of ``aspect``."""
+    return frame(frame_points(robot), np.asarray(VIEW_DIRECTION[robot]), fov_v, aspect)
 
 
 def _f(v: Any) -> np.ndarray | None:
@@ -203,6 +221,14 @@ class _Arms:
             self.spring_col,
             thickness=0.006 if robot == "panda" else 0.005,
         )
+        # the one handle drives both arms: a faint line from it to each arm's target x_Hd
+        self.link_pts = np.zeros((2, 2, 3), dtype=np.float32)
+        self.links_to_targets = sc.add_line_segments(
+            "/demo/handle_links",
+            self.link_pts,
+            np.array(va.HUMAN, dtype=np.uint8),
+            thickness=0.003 if robot == "panda" else 0.0025,
+        )
         self.arrows = [
             sc.add_arrows(
                 f"/demo/force_{lane}",
@@ -332,6 +358,12 @@ class _Arms:
         put(self.tcps, "batched_positions", tcp.astype(np.float32), 5e-5)
         put(self.targets, "batched_positions", tgt.astype(np.float32), 5e-5)
         put(self.goals, "batched_positions", goal.astype(np.float32), 5e-5)
+        if handle is not None:
+            hp = self.view.handle_world(handle)
+            if hp is not None:
+                self.link_pts[:, 0] = hp
+                self.link_pts[:, 1] = tgt
+                put(self.links_to_targets, "points", self.link_pts, 5e-5)
         put(self.springs, "points", self.spring_pts, 5e-5)
         put(self.springs, "colors", self.spring_col, 0.5)
         for h, (n, pts, color) in zip(self.arrows, arrows, strict=True):
@@ -397,6 +429,7 @@ class DemoView:
         self._lat: dict[str, Any] | None = None  # last latest() (reused by the status line)
         self._lat_wall = 0.0
         self._last_tick = -1
+        self._framed: dict[int, tuple[float, np.ndarray]] = {}  # client: (aspect, position)
         server.on_client_disconnect(self._client_left)
         server.scene.set_up_direction("+z")
         server.scene.add_grid(
@@ -414,11 +447,13 @@ class DemoView:
             stats,
             on_robot_change=self._ensure_robot,
             hist=lambda: self.histories.hist,
+            on_reset_view=self.reset_view,
         )
         server.gui.main_panel.dock_left()
         server.gui.main_panel.set_width(PANEL_W)
-        self.controls.status_panel.dock_right()
-        self.controls.status_panel.set_width(PANEL_W)
+        on_connect = getattr(server, "on_client_connect", None)
+        if on_connect is not None:  # a classroom seat's view is built after its connect
+            on_connect(lambda client: self.reset_view(client))
         self.rebuild()
 
     # ------------------------------------------------------------------ building
@@ -441,20 +476,64 @@ class DemoView:
                 self._build_handle()
             for p in self.lane_panels.values():
                 p.remove()
-            # Two columns: controls over the fixed lane (left), status over the intent
-            # lane (right), so the two lanes' charts sit at the same height.
-            self.lane_panels = {
-                "fixed": LanePanel(self.server, s, "fixed", self.server.gui.main_panel),
-                "intent": LanePanel(self.server, s, "intent", self.controls.status_panel),
-            }
+            # Two columns: the controls at full height on the left (parameters usable
+            # without scrolling at 1366×768), the fixed lane over the intent lane on the
+            # right (the two lanes' charts one above the other, same time axis).
+            fixed = LanePanel(self.server, s, "fixed", width=PANEL_W)
+            intent = LanePanel(self.server, s, "intent", fixed.panel)
+            self.lane_panels = {"fixed": fixed, "intent": intent}
             self.histories.lanes_ref = None  # restart the chart windows
-            pos, look = CAMERA[robot]
-            self.server.initial_camera.position = pos
-            self.server.initial_camera.look_at = look
-            for client in self.server.get_clients().values():
-                client.camera.position = pos
-                client.camera.look_at = look
+            pos, look = camera_for(robot, math.radians(75.0), DEFAULT_ASPECT)
+            self.server.initial_camera.position = tuple(pos)
+            self.server.initial_camera.look_at = tuple(look)
+            self.reset_view(None)
             self._last_tick = -1
+
+    def reset_view(self, client: Any) -> None:
+        """Frame both arms and their labels for ``client`` (None: every client), from
+        the size of its 3D canvas ("Reset view"; also on connect and on a rebuild)."""
+        clients = [client] if client is not None else list(self.server.get_clients().values())
+        for c in clients:
+            cam = c.camera
+            try:
+                aspect = float(cam.aspect) or DEFAULT_ASPECT
+                fov = float(cam.fov) or math.radians(75.0)
+            except (AttributeError, TypeError, ValueError):  # no camera report yet
+                aspect, fov = DEFAULT_ASPECT, math.radians(75.0)
+            pos, look = camera_for(self.robot or self.session.robot, fov, aspect)
+            with self.server.atomic():
+                cam.up_direction = (0.0, 0.0, 1.0)
+                cam.position = tuple(pos)  # (viser shifts look_at with the position)
+                cam.look_at = tuple(look)
+            if c.client_id not in self._framed:
+                cam.on_update(self._camera_moved)
+            self._framed[c.client_id] = (aspect, np.asarray(cam.position, dtype=float))
+
+    def _camera_moved(self, cam: Any) -> None:
+        """The canvas changed shape (window resized, panels docked after the first
+        report) while the view is still ours: frame again for the new shape."""
+        cid = cam.client.client_id
+        framed = self._framed.get(cid)
+        if framed is None:
+            return
+        aspect0, pos0 = framed
+        try:
+            aspect = float(cam.aspect)
+        except (TypeError, ValueError):
+            return
+        untouched = np.allclose(np.asarray(cam.position, dtype=float), pos0, atol=1e-3)
+        if untouched and abs(aspect - aspect0) > 0.03 * aspect0:
+            self.reset_view(cam.client)
+
+    def handle_world(self, handle: np.ndarray) -> np.ndarray | None:
+        """Scene position of the handle the human holds (the gizmo's knob for the Panda,
+        the tip of the purple plate for the wrist)."""
+        home = np.asarray(self.session.home, dtype=float)
+        if handle.shape != home.shape:
+            return None
+        if self.robot == "panda":
+            return self._gizmo_origin + (handle - home)
+        return _Arms.wrist_point(float(handle[0] - home[0]))
 
     def _ensure_robot(self) -> None:
         """Rebuild if the session's robot is not the one drawn (GUI callbacks: the update
@@ -593,6 +672,7 @@ class DemoView:
                 self._drag = None
 
     def _client_left(self, client: Any) -> None:
+        self._framed.pop(client.client_id, None)
         drag = self._drag
         if drag is not None and drag[1] == client.client_id:
             self._drag = None

@@ -81,6 +81,12 @@ def test_bad_gui_value_is_rejected_and_state_unchanged(demo, key: str, value: An
     shown = panel.msg_md.content
     print(f"{key} = {value!r}: {shown}")
     assert "⚠" in shown and "nothing was changed" in shown and key in shown
+    # the message also stands beside the field that caused it and beside Apply
+    beside = panel.field_msg[key]
+    assert beside.visible and "⚠" in beside.content and key in beside.content
+    assert panel.apply_md.visible and "nothing was changed" in panel.apply_md.content
+    others = [k for k, md in panel.field_msg.items() if md.visible and k != key]
+    assert others == [], others
     assert session.target_params == before
     assert session.params == before
     for n, lane in session.lanes.items():
