@@ -224,7 +224,7 @@ class ControlPanel:
             self.field_msg[key].visible = True
         self.apply_md.content = red.format(f"nothing was changed: {text}")
         self.apply_md.visible = True
-        self.error(f"nothing was changed: {text}")
+        self.info("")  # the message stands by the field, not at the top
 
     def _guard(self, fn: Callable[[], Any]) -> None:
         try:

@@ -68,21 +68,29 @@ def fmt_list(values: Iterable[float], digits: int = 3) -> str:
     return "[" + ", ".join(fmt(float(v), "", digits) for v in values) + "]"
 
 
-def y_range(series: Iterable[np.ndarray], unit: str) -> tuple[float, float]:
-    """A y-range covering the finite values of ``series`` and at least
-    ``MIN_SPAN[unit]`` wide, centred on the data when the data span less."""
-    lo, hi = math.inf, -math.inf
+def y_scale(unit: str, center: float = 0.0) -> dict:
+    """A uPlot y-scale that autoscales to the data but never shows less than
+    ``MIN_SPAN[unit]`` around ``center`` (uPlot soft limits, mode 1: the range covers
+    [center - span/2, center + span/2] and grows when the data go beyond). Static, so
+    it is sent once with the chart and not re-sent with every data update."""
+    half = MIN_SPAN.get(unit, MIN_SPAN[""]) / 2
+    return {
+        "auto": True,
+        "range": {
+            "min": {"soft": center - half, "mode": 1, "pad": 0.05},
+            "max": {"soft": center + half, "mode": 1, "pad": 0.05},
+        },
+    }
+
+
+def y_range(series: Iterable[np.ndarray], unit: str, center: float = 0.0) -> tuple[float, float]:
+    """The y-range that :func:`y_scale` gives ``series`` (without uPlot's padding and
+    rounding): the data's extent joined with the minimum span around ``center``."""
+    half = MIN_SPAN.get(unit, MIN_SPAN[""]) / 2
+    lo, hi = center - half, center + half
     for s in series:
         a = np.asarray(s, dtype=float)
         a = a[np.isfinite(a)]
         if a.size:
             lo, hi = min(lo, float(a.min())), max(hi, float(a.max()))
-    if not math.isfinite(lo):
-        lo = hi = 0.0
-    span = MIN_SPAN.get(unit, MIN_SPAN[""])
-    if hi - lo < span:
-        mid = 0.5 * (lo + hi)
-        mid = shown(mid, unit)
-        return mid - span / 2, mid + span / 2
-    pad = 0.05 * (hi - lo)
-    return lo - pad, hi + pad
+    return lo, hi

@@ -22,7 +22,7 @@ import viser
 
 from hri_core.telemetry_layout import Layout
 
-from .display import clean, fmt, fmt_list, y_range
+from .display import clean, fmt, fmt_list, y_scale
 from .viz_assets import HEX
 
 WINDOW_S = 15.0  # [s] shown in the charts and used for the running metrics
@@ -196,7 +196,14 @@ def _series(label: str, color: str, width: float = 1.5, dash: list[int] | None =
 
 
 _T_SERIES = {"label": "t [s]"}
-_SCALES = {"x": {"time": False, "auto": True}, "y": {"auto": True}}
+_X_SCALE = {"time": False, "auto": True}
+
+
+def _scales(unit: str, center: float = 0.0) -> dict:
+    """x: seconds; y: autoscaled, never narrower than the unit's minimum span."""
+    return {"x": _X_SCALE, "y": y_scale(unit, center)}
+
+
 _AXES = ({"size": 28}, {"size": 56})
 
 
@@ -220,11 +227,11 @@ class LanePanel:
         self.server = server
         self.lane = lane
         self._drawn: tuple[Any, int] = (None, -1)
-        self.y_ranges: dict[int, tuple[float, float]] = {}  # chart id → its y-range
         info = session.info
         self.nh, self.nq = info.n_human, info.nq
         self.fu, self.pu = info.force_unit, info.position_unit
         axes = ("x", "y", "z")[: self.nh] if self.nh > 1 else ("q",)
+        home = np.asarray(session.home, dtype=float)  # the position charts centre here
         self.axes = axes
         gui = server.gui
         self.panel = gui.add_panel()
@@ -253,7 +260,7 @@ class LanePanel:
                 (empty,) * (len(fser) + 1),
                 (_T_SERIES, *fser),
                 title=f"Human force f [{self.fu}]",
-                scales=_SCALES,
+                scales=_scales(self.fu),
                 axes=_AXES,
                 height=CHART_H,
             )
@@ -269,7 +276,7 @@ class LanePanel:
                         (empty,) * (len(ser) + 1),
                         (_T_SERIES, *ser),
                         title=f"Intention vs handle: {name}",
-                        scales=_SCALES,
+                        scales=_scales(self.pu, float(home[i])),
                         axes=_AXES,
                         height=CHART_H,
                     )
@@ -280,7 +287,7 @@ class LanePanel:
                 (empty,) * (self.nq + 1),
                 (_T_SERIES, *tser),
                 title="Joint torques τ [N·m]",
-                scales=_SCALES,
+                scales=_scales("N·m"),
                 axes=_AXES,
                 height=CHART_H,
             )
@@ -291,7 +298,7 @@ class LanePanel:
                     (empty,) * 5,
                     (_T_SERIES, *thser),
                     title="Adaptive estimates θ̂_j (eq. 29)",
-                    scales=_SCALES,
+                    scales=_scales(""),
                     axes=_AXES,
                     height=CHART_H,
                 )
@@ -302,7 +309,7 @@ class LanePanel:
                     (empty,) * (self.nh + 1),
                     (_T_SERIES, *wser),
                     title="RBF weight norm ‖Ŵ_i‖ (eq. 17-18)",
-                    scales=_SCALES,
+                    scales=_scales(""),
                     axes=_AXES,
                     height=CHART_H,
                 )
@@ -311,20 +318,9 @@ class LanePanel:
         self.panel.remove()
 
     def _push(self, plot: Any, t: np.ndarray, cols: list[np.ndarray], unit: str) -> None:
-        """Chart data with residues below the display threshold as 0, and a y-range at
-        least :data:`app.display.MIN_SPAN` wide (rescaled only when the data leave the
-        current range or would fill less than a third of it: fewer scale messages)."""
-        cols = [clean(c, unit) for c in cols]
-        plot.data = (t, *cols)
-        want = y_range(cols, unit)
-        cur = self.y_ranges.get(id(plot))
-        if cur is not None:
-            lo, hi = cur
-            inside = lo <= want[0] and want[1] <= hi
-            if inside and (want[1] - want[0]) * 3 >= hi - lo:
-                return
-        self.y_ranges[id(plot)] = want
-        plot.scales = {"x": _SCALES["x"], "y": {"auto": False, "range": list(want)}}
+        """Chart data, with residues below the display threshold as 0 (the chart's
+        y-scale keeps its minimum span by itself: :func:`app.display.y_scale`)."""
+        plot.data = (t, *(clean(c, unit) for c in cols))
 
     def update(self, h: LaneHistory) -> None:
         """Push the charts; yields the GIL between charts (see :func:`_yield_gil`)."""

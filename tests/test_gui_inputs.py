@@ -71,20 +71,21 @@ def test_bad_gui_value_is_rejected_and_state_unchanged(demo, key: str, value: An
     panel = view.controls
     before = session.target_params
     gains = {n: lane.limb_gains.copy() for n, lane in session.lanes.items()}
-    panel.msg_md.content = ""
+    panel.apply_md.content = ""
     run_async(
         _send(
             vs.get_port(),
             [_msg(panel.inputs[key]._impl.uuid, value), _msg(panel.btn_apply._impl.uuid, True)],
         )
     )
-    shown = panel.msg_md.content
+    shown = panel.apply_md.content  # beside Apply
     print(f"{key} = {value!r}: {shown}")
     assert "⚠" in shown and "nothing was changed" in shown and key in shown
     # the message also stands beside the field that caused it and beside Apply
     beside = panel.field_msg[key]
     assert beside.visible and "⚠" in beside.content and key in beside.content
-    assert panel.apply_md.visible and "nothing was changed" in panel.apply_md.content
+    assert panel.apply_md.visible
+    assert "⚠" not in panel.msg_md.content  # not repeated at the top, out of sight
     others = [k for k, md in panel.field_msg.items() if md.visible and k != key]
     assert others == [], others
     assert session.target_params == before
@@ -106,7 +107,7 @@ def test_wrong_types_and_unknown_choices_change_nothing(demo) -> None:  # type: 
         _msg(panel.btn_apply._impl.uuid, True),
     ]
     run_async(_send(vs.get_port(), frames))
-    shown = panel.msg_md.content
+    shown = panel.apply_md.content
     print("wrong types:", shown)
     assert "⚠" in shown and "inner_loop" in shown
     assert session.target_params == before

@@ -1,0 +1,207 @@
+"""What a first-time user sees (issue #14, items 1, 3, 4): at 1366×768, after the
+handle moved 0.4 m, both arms and both lane labels are on screen (viser draws the labels
+into the canvas: they are found as text pixels at their projected anchors), the
+parameter inputs are reachable without scrolling inside a panel, and an invalid value
+shows its message beside the field. At 1920×1080 the arms are on screen too.
+Screenshots in test-artifacts/first_view_*.png.
+
+The handle is moved through the REST API (PUT /api/handle): dragging the gizmo with the
+mouse is fragile under SwiftShader. The arms are found in the screenshot by projecting
+their positions with the framing the server computes for this canvas
+(app.scene.camera_for) and looking for each arm's plinth colour there."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+import urllib.request
+from typing import Any
+
+import numpy as np
+import pytest
+
+from app.controls import PARAM_FIELDS
+from app.framing import project
+from app.scene import LANE_Y, camera_for
+from app.viz_assets import FIXED, INTENT
+
+pytestmark = pytest.mark.browser
+
+
+def _get(url: str) -> Any:
+    with urllib.request.urlopen(url, timeout=10) as r:
+        return json.loads(r.read())
+
+
+def _send(url: str, method: str, body: Any = None) -> Any:
+    data = None if body is None else json.dumps(body).encode()
+    req = urllib.request.Request(
+        url, data=data, method=method, headers={"content-type": "application/json"}
+    )
+    with urllib.request.urlopen(req, timeout=10) as r:
+        return json.loads(r.read())
+
+
+def _open(browser: Any, url: str, width: int, height: int) -> Any:
+    page = browser.new_context(viewport={"width": width, "height": height}).new_page()
+    page.goto(url)
+    page.wait_for_selector("canvas", timeout=60_000)
+    page.get_by_text("Intention estimation").first.wait_for(timeout=90_000)
+    page.wait_for_timeout(8000)  # first WebGL frames (SwiftShader) and the framing
+    return page
+
+
+def _view_canvas(page: Any) -> dict[str, float]:
+    """The 3D view's canvas: the largest one (the others are the charts)."""
+    boxes = page.evaluate(
+        "() => [...document.querySelectorAll('canvas')].map(c => {"
+        " const r = c.getBoundingClientRect(); return [r.x, r.y, r.width, r.height]; })"
+    )
+    x, y, w, h = max(boxes, key=lambda b: b[2] * b[3])
+    return {"x": x, "y": y, "width": w, "height": h}
+
+
+def _inside(box: dict[str, float], outer: dict[str, float]) -> bool:
+    return (
+        box["x"] >= outer["x"] - 1
+        and box["y"] >= outer["y"] - 1
+        and box["x"] + box["width"] <= outer["x"] + outer["width"] + 1
+        and box["y"] + box["height"] <= outer["y"] + outer["height"] + 1
+    )
+
+
+def _text_pixels_above(img: np.ndarray, px: np.ndarray) -> int:
+    """Dark (text) pixels in the box just above a label's anchor: viser draws the lane
+    labels (title above the anchor, subtitle below) into the WebGL canvas itself."""
+    h, w, _ = img.shape
+    x0, y0 = int(px[0]), int(px[1])
+    sub = img[max(0, y0 - 28) : min(h, y0 + 22), max(0, x0 - 70) : min(w, x0 + 70)].astype(int)
+    return int(np.count_nonzero(sub.sum(axis=2) < 200))
+
+
+def _arm_pixels_near(img: np.ndarray, px: np.ndarray, color: tuple[int, ...], r: int) -> int:
+    """Pixels within ``r`` px of ``px`` whose hue matches ``color`` (any shading)."""
+    h, w, _ = img.shape
+    x0, y0 = int(px[0]), int(px[1])
+    sub = img[max(0, y0 - r) : min(h, y0 + r), max(0, x0 - r) : min(w, x0 + r)].astype(float)
+    c = np.asarray(color, dtype=float)
+    # same direction in RGB space (shading scales it), and clearly coloured
+    norm = np.linalg.norm(sub, axis=2) * np.linalg.norm(c) + 1e-9
+    cos = (sub @ c) / norm
+    sat = sub.max(axis=2) - sub.min(axis=2)
+    return int(np.count_nonzero((cos > 0.985) & (sat > 40)))
+
+
+def _check_arms_on_screen(page: Any, server: Any, png: str) -> dict[str, Any]:
+    from PIL import Image
+
+    canvas = _view_canvas(page)
+    state = _get(server.api + "/api/state")
+    robot = state["robot"]
+    pos, look = camera_for(robot, math.radians(75.0), canvas["width"] / canvas["height"])
+    img = np.asarray(Image.open(png).convert("RGB"))
+    found: dict[str, Any] = {}
+    for lane, accent in (("fixed", FIXED), ("intent", INTENT)):
+        off = np.array([0.0, LANE_Y[lane], 0.0])
+        tcp = np.asarray(state["lanes"][lane]["x"], dtype=float) + off
+        pts = np.array([off, tcp, off + np.array([0.0, 0.0, 1.12])])  # plinth, handle, label anchor
+        px = project(pts, pos, look, math.radians(75.0), canvas["width"], canvas["height"])
+        px = px + np.array([canvas["x"], canvas["y"]])
+        for name, p in zip(("plinth", "tcp", "label"), px, strict=True):
+            assert np.all(np.isfinite(p)), (lane, name)
+            assert canvas["x"] <= p[0] <= canvas["x"] + canvas["width"], (lane, name, p)
+            assert canvas["y"] <= p[1] <= canvas["y"] + canvas["height"], (lane, name, p)
+        n = _arm_pixels_near(img, px[0], accent, 30)
+        text = _text_pixels_above(img, px[2])
+        found[lane] = {"plinth_px": px[0].round().tolist(), "accent_pixels": n,
+                       "label_px": px[2].round().tolist(), "label_text_pixels": text}  # fmt: skip
+        assert n > 30, f"the {lane} arm's plinth is not where the camera puts it: {found}"
+        assert text > 40, f"the {lane} lane's label is not drawn where expected: {found}"
+    return found
+
+
+def _close_toast(page: Any) -> None:
+    """viser's 'Software WebGL rendering detected' notice (SwiftShader) covers a corner."""
+    close = page.locator(".mantine-Notification-closeButton")
+    for i in range(close.count()):
+        try:
+            close.nth(i).click(timeout=2000)
+        except Exception:  # already gone
+            pass
+
+
+def _input_for(page: Any, label: str) -> Any:
+    """A GUI field by its label (viser writes ``<label for=…>``)."""
+    return page.get_by_label(label, exact=True).first
+
+
+def test_1366x768_after_a_04_m_move(server, browser, artifacts) -> None:  # type: ignore[no-untyped-def]
+    _send(server.api + "/api/reset", "POST")
+    page = _open(browser, server.view, 1366, 768)
+    _close_toast(page)
+    home = np.array(_get(server.api + "/api/state")["home"])
+    target = home + np.array([0.0, -0.4, 0.0])  # 0.4 m toward the left (fixed) arm
+    for k in range(1, 21):  # a hand's move over ~1 s, not a jump
+        _send(
+            server.api + "/api/handle", "PUT", {"x_Hd": (home + (target - home) * k / 20).tolist()}
+        )
+        time.sleep(0.05)
+    page.wait_for_timeout(6000)  # the arms follow; a few frames render
+    shot = artifacts / "first_view_1366_moved.png"
+    page.screenshot(path=str(shot), timeout=180_000)
+    state = _get(server.api + "/api/state")
+    moved = {
+        n: float(np.linalg.norm(np.asarray(state["lanes"][n]["x"]) - home))
+        for n in ("fixed", "intent")
+    }
+    print("arms moved by", moved)
+    assert moved["intent"] > 0.2  # the handle really went somewhere far
+    print("arms found:", _check_arms_on_screen(page, server, str(shot)))
+
+    # the parameter inputs, Apply included, are on screen without scrolling
+    vh = 768
+    for _key, label, *_ in PARAM_FIELDS:
+        box = _input_for(page, label).bounding_box()
+        assert box is not None, label
+        assert 0 <= box["y"] and box["y"] + box["height"] <= vh, (label, box)
+        assert box["x"] < 394, (label, box)  # in the controls on the left
+    apply_box = page.get_by_role("button", name="Apply").bounding_box()
+    assert apply_box is not None and apply_box["y"] + apply_box["height"] <= vh, apply_box
+    scrolled = page.evaluate("() => [...document.querySelectorAll('*')].some(e => e.scrollTop > 0)")
+    assert not scrolled  # nothing had to be scrolled to get there
+
+    # an invalid value: the message appears right under its field, in view
+    field = _input_for(page, "C_H (human)")
+    field.fill("-5")
+    field.press("Enter")
+    page.get_by_role("button", name="Apply").click()
+    warnings = page.get_by_text("⚠", exact=False).filter(has_text="C_H")
+    warnings.first.wait_for(timeout=30_000)
+    page.wait_for_timeout(1500)
+    page.screenshot(path=str(artifacts / "first_view_1366_invalid.png"), timeout=180_000)
+    f_box = _input_for(page, "C_H (human)").bounding_box()
+    next_box = _input_for(page, "M_d (target)").bounding_box()
+    assert f_box is not None and next_box is not None
+    boxes = [b for i in range(warnings.count()) if (b := warnings.nth(i).bounding_box())]
+    print("field", f_box, "messages", boxes, "next field", next_box)
+    beside = [
+        b
+        for b in boxes
+        if f_box["y"] + f_box["height"] <= b["y"] + 2  # below the field ...
+        and b["y"] + b["height"] <= next_box["y"] + 2  # ... before the next one
+        and b["y"] + b["height"] <= vh  # and on screen
+    ]
+    assert beside, "no message under the C_H field"
+    assert _get(server.api + "/api/params")["params"]["C_H"] >= 0  # nothing applied
+    page.close()
+
+
+def test_1920x1080_frames_both_arms(server, browser, artifacts) -> None:  # type: ignore[no-untyped-def]
+    _send(server.api + "/api/reset", "POST")
+    page = _open(browser, server.view, 1920, 1080)
+    _close_toast(page)
+    shot = artifacts / "first_view_1920.png"
+    page.screenshot(path=str(shot), timeout=180_000)
+    print("arms found:", _check_arms_on_screen(page, server, str(shot)))
+    page.close()

@@ -1,0 +1,92 @@
+"""Rounding noise is not shown as data (issue #14, item 2): a lane at rest displays 0 in
+its panel, and its force chart keeps at least the minimum y-range of its unit. Also the
+GUI follows the server (item 5): an autoplay started through the session (as the REST
+API does) selects its scenario in the dropdown and the message says it ended."""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import re
+from collections.abc import Iterator
+
+import pytest
+import viser
+
+from app.display import MIN_SPAN, fmt, fmt_list, y_range
+from app.scene import DemoView
+from app.session import LiveSession
+
+from .browser.chromium import free_port
+
+
+def test_threshold_rule() -> None:
+    assert fmt(5.66e-16, "N") == "0 N"
+    assert fmt(-5.66e-16, "N") == "0 N"  # no "-0"
+    assert fmt(6.88e-31, "J") == "0 J"
+    assert fmt(0.0123, "N") == "0.0123 N"
+    assert fmt(2e-6, "N") == "2e-06 N"  # above the threshold: shown as it is
+    assert fmt_list([8.3e-58, 4.15e-61, 0.971]) == "[0, 0, 0.971]"
+    lo, hi = y_range([[1e-16, -3e-16, 2e-16]], "N")
+    assert hi - lo == pytest.approx(MIN_SPAN["N"]) and lo < 0 < hi
+    lo, hi = y_range([[0.0, 10.0]], "N")  # real data: covered, not clipped
+    assert lo <= 0.0 and hi >= 10.0
+    lo, hi = y_range([[0.307, 0.3070001]], "m", center=0.307)  # around the start position
+    assert hi - lo == pytest.approx(MIN_SPAN["m"]) and lo < 0.307 < hi
+
+
+@pytest.fixture(scope="module")
+def demo() -> Iterator[tuple[DemoView, LiveSession]]:
+    session = LiveSession("panda")
+    with contextlib.redirect_stdout(io.StringIO()):
+        vs = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    view = DemoView(vs, session, lambda: {})
+    yield view, session
+    vs.stop()
+
+
+def _tick(session: LiveSession, seconds: float) -> None:
+    for _ in range(round(seconds / session.dt)):
+        session.tick()
+
+
+def test_a_lane_at_rest_shows_zero_and_its_force_chart_keeps_a_minimum_range(demo) -> None:  # type: ignore[no-untyped-def]
+    view, session = demo
+    session.reset()
+    _tick(session, 1.0)
+    view.update_panels()
+    hist = view.histories.hist
+    for name in ("fixed", "intent"):
+        panel = view.lane_panels[name]
+        raw = hist[name].metrics()
+        print(name, "raw at rest:", raw)
+        assert raw["peak_abs_force"] < 1e-6  # at rest: residues only
+        text = panel.metrics_md.content
+        print(name, "shown:", text)
+        assert "peak ‖f‖ **0 N**" in text and "RMS ‖f‖ **0 N**" in text
+        assert "human work ∫|f·ẋ|dt **0 J**" in text
+        assert not re.search(r"\de-\d", text), "a residue printed in e-notation"
+        # the chart autoscales, but its soft limits keep the minimum span (uPlot mode 1)
+        rng = panel.force_plot.scales["y"]["range"]
+        assert rng["min"]["mode"] == rng["max"]["mode"] == 1
+        assert rng["max"]["soft"] - rng["min"]["soft"] >= MIN_SPAN["N"]
+        lo, hi = y_range(panel.force_plot.data[1:], "N")
+        assert hi - lo >= MIN_SPAN["N"]
+        flat = [max(abs(v) for v in col) for col in panel.force_plot.data[1:]]
+        assert max(flat) == 0.0  # residues drawn as 0, not as a force
+
+
+def test_autoplay_started_elsewhere_updates_dropdown_and_message(demo) -> None:  # type: ignore[no-untyped-def]
+    view, session = demo
+    c = view.controls
+    other = next(n for n in session.scenario_names() if n != c.scenario_dd.value and "panda" in n)
+    session.play_scenario(other)  # as POST /api/scenarios/{name}/play does
+    _tick(session, 0.05)
+    view.update_panels()
+    assert c.scenario_dd.value == other
+    assert f"playing {other}" in c.msg_md.content
+    assert c.descriptions[other] and c.descriptions[other] in c.scenario_md.content
+    session.set_handle(session.home, source="api")  # any handle input ends the autoplay
+    _tick(session, 0.05)
+    view.update_panels()
+    assert "ended" in c.msg_md.content and "playing" not in c.msg_md.content
