@@ -75,6 +75,8 @@ FRAME_BOX = {
     "wrist": ((-0.25, -0.8, 0.0), (0.45, 0.8, 1.0)),
 }
 DEFAULT_ASPECT = 578 / 768  # the 3D canvas between the side panels at 1366×768
+FRAME_SETTLE_S = 4.0  # [s] after connecting, the view is framed again on every report
+MAX_AUTO_REFRAMES = 6  # per client (resizes included)
 
 
 def frame_points(robot: str) -> np.ndarray:
@@ -429,7 +431,9 @@ class DemoView:
         self._lat: dict[str, Any] | None = None  # last latest() (reused by the status line)
         self._lat_wall = 0.0
         self._last_tick = -1
-        self._framed: dict[int, tuple[float, np.ndarray]] = {}  # client: (aspect, position)
+        # client id: (aspect, camera position) of our last framing, first framing time
+        self._framed: dict[int, tuple[float, np.ndarray, float]] = {}
+        self._reframes: dict[int, int] = {}  # automatic reframes so far, per client
         server.on_client_disconnect(self._client_left)
         server.scene.set_up_direction("+z")
         server.scene.add_grid(
@@ -447,7 +451,7 @@ class DemoView:
             stats,
             on_robot_change=self._ensure_robot,
             hist=lambda: self.histories.hist,
-            on_reset_view=self.reset_view,
+            on_reset_view=lambda c: self.reset_view(c, by_user=True),
         )
         server.gui.main_panel.dock_left()
         server.gui.main_panel.set_width(PANEL_W)
@@ -489,11 +493,13 @@ class DemoView:
             self.reset_view(None)
             self._last_tick = -1
 
-    def reset_view(self, client: Any) -> None:
+    def reset_view(self, client: Any, by_user: bool = False) -> None:
         """Frame both arms and their labels for ``client`` (None: every client), from
         the size of its 3D canvas ("Reset view"; also on connect and on a rebuild)."""
         clients = [client] if client is not None else list(self.server.get_clients().values())
         for c in clients:
+            if by_user:
+                self._reframes[c.client_id] = 0
             cam = c.camera
             try:
                 aspect = float(cam.aspect) or DEFAULT_ASPECT
@@ -505,25 +511,33 @@ class DemoView:
                 cam.up_direction = (0.0, 0.0, 1.0)
                 cam.position = tuple(pos)  # (viser shifts look_at with the position)
                 cam.look_at = tuple(look)
-            if c.client_id not in self._framed:
+            known = self._framed.get(c.client_id)
+            if known is None:
                 cam.on_update(self._camera_moved)
-            self._framed[c.client_id] = (aspect, np.asarray(cam.position, dtype=float))
+            since = known[2] if known is not None else time.monotonic()
+            self._framed[c.client_id] = (aspect, np.asarray(cam.position, dtype=float), since)
 
     def _camera_moved(self, cam: Any) -> None:
-        """The canvas changed shape (window resized, panels docked after the first
-        report) while the view is still ours: frame again for the new shape."""
+        """Frame again when the canvas changed shape (window resized, panels docked
+        after the first report) while the view is still ours, and during the first
+        seconds after connecting (the browser's first reports: initial camera, layout)."""
         cid = cam.client.client_id
         framed = self._framed.get(cid)
         if framed is None:
             return
-        aspect0, pos0 = framed
+        aspect0, pos0, since = framed
         try:
             aspect = float(cam.aspect)
         except (TypeError, ValueError):
             return
-        untouched = np.allclose(np.asarray(cam.position, dtype=float), pos0, atol=1e-3)
-        if untouched and abs(aspect - aspect0) > 0.03 * aspect0:
-            self.reset_view(cam.client)
+        moved = not np.allclose(np.asarray(cam.position, dtype=float), pos0, atol=1e-3)
+        reshaped = abs(aspect - aspect0) > 0.03 * aspect0
+        settling = time.monotonic() - since < FRAME_SETTLE_S
+        if (reshaped and not moved) or (settling and (reshaped or moved)):
+            n = self._reframes.get(cid, 0)
+            if n < MAX_AUTO_REFRAMES:  # bounded: a client that keeps moving is the user
+                self._reframes[cid] = n + 1
+                self.reset_view(cam.client)
 
     def handle_world(self, handle: np.ndarray) -> np.ndarray | None:
         """Scene position of the handle the human holds (the gizmo's knob for the Panda,
@@ -673,6 +687,7 @@ class DemoView:
 
     def _client_left(self, client: Any) -> None:
         self._framed.pop(client.client_id, None)
+        self._reframes.pop(client.client_id, None)
         drag = self._drag
         if drag is not None and drag[1] == client.client_id:
             self._drag = None
