@@ -213,11 +213,11 @@ class ScenarioFile(_Strict):
 def _fields_at(loc: tuple[Any, ...]) -> list[str]:
     """The keys allowed in the table at ``loc`` (a path of keys into :class:`ScenarioFile`;
     list indices are skipped), for spelling suggestions; [] if not a table."""
-    model: Any = ScenarioFile
+    model: type[BaseModel] = ScenarioFile
     for part in loc:
         if isinstance(part, int):
             continue
-        field = model.model_fields.get(part) if isinstance(model, type) else None
+        field = model.model_fields.get(part)
         if field is None:
             return []
         ann = field.annotation
@@ -233,7 +233,7 @@ def _fields_at(loc: tuple[Any, ...]) -> list[str]:
                 break
         else:
             return []
-    return list(model.model_fields) if isinstance(model, type) else []
+    return list(model.model_fields)
 
 
 def _did_you_mean(loc: tuple[Any, ...]) -> str | None:
