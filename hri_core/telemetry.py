@@ -184,16 +184,17 @@ class RunResult:
                 v = s["lanes"][n].get(key)
                 cells.append(f"{'—':>14}" if v is None else f"{v:>14.4g}")
             lines.append(f"{label:<24}" + "".join(cells) + f"   {unit}")
-        # ratios: one value (intent / fixed), in the intent column, same alignment
-        ratio_labels = {
-            "peak_abs_force_intent_over_fixed": "peak |f| intent/fixed",
-            "rms_force_intent_over_fixed": "RMS f intent/fixed",
-            "human_work_intent_over_fixed": "work intent/fixed",
-        }
-        for key, v in s["ratios"].items():
-            if v is not None:
-                label = ratio_labels.get(key, key)
-                lines.append(f"{label:<24}" + " " * 14 * (len(names) - 1) + f"{v:>14.3f}   ratio")
+        # each lane's effort against the fixed-rest baseline, in that lane's column
+        for label, key in (
+            ("peak |f| / fixed", "peak_abs_force"),
+            ("RMS f / fixed", "rms_force"),
+            ("human work / fixed", "human_work"),
+        ):
+            vals = [s["ratios"].get(f"{key}_{n}_over_fixed") for n in names]
+            if all(v is None for v in vals):
+                continue
+            cells = "".join(f"{'—':>14}" if v is None else f"{v:>14.3f}" for v in vals)
+            lines.append(f"{label:<24}{cells}   ratio")
         return "\n".join(lines)
 
 

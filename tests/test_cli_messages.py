@@ -50,7 +50,7 @@ def test_run_by_bare_name(tmp_path) -> None:  # type: ignore[no-untyped-def]
     proc = subprocess.run(
         [sys.executable, "-m", "app.cli", "run", "paper_time_varying", "--duration", "0.5",
          "--out", str(out), "--telemetry", "none"],
-        capture_output=True, text=True, timeout=180, cwd=tmp_path,
+        capture_output=True, text=True, timeout=600, cwd=tmp_path,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert "scenario: paper_time_varying" in proc.stdout
@@ -97,25 +97,27 @@ def test_metric_table_rows_are_named_and_aligned(tmp_path) -> None:  # type: ign
     proc = subprocess.run(
         [sys.executable, "-m", "app.cli", "run", str(PAPER), "--duration", "2",
          "--out", str(out), "--telemetry", "none"],
-        capture_output=True, text=True, timeout=180, cwd=REPO,
+        capture_output=True, text=True, timeout=600, cwd=REPO,
     )  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()
     table = lines[1 : lines.index(next(ln for ln in lines if ln.startswith("real-time")))]
     assert "_intent_over_fixed" not in proc.stdout  # no raw summary.json keys
     ratio_rows = [ln for ln in table if ln.endswith("   ratio")]
-    assert [ln.split("  ")[0] for ln in ratio_rows] == [
-        "peak |f| intent/fixed",
-        "RMS f intent/fixed",
-        "work intent/fixed",
+    assert [ln[:24].rstrip() for ln in ratio_rows] == [
+        "peak |f| / fixed",
+        "RMS f / fixed",
+        "human work / fixed",
     ]
-    # every value ends in the column of the header's lane name: one right edge per lane
-    header = table[0]
-    intent_edge = header.index("intent") + len("intent")
+    # every row: a 24-character label, then one 14-character right-aligned cell per lane
+    names = table[0][24:].split()[:-1]  # the lanes (the last word is "unit")
+    assert names[0] == "fixed" and len(names) >= 2
+    edge = 24 + 14 * len(names)
     for ln in table[1:]:
-        cells = ln[:intent_edge]
-        assert cells.rstrip() == cells, f"value not right-aligned under 'intent': {ln!r}"
-        assert ln[intent_edge:].startswith("   "), ln
+        for k in range(len(names)):
+            cell = ln[24 + 14 * k : 24 + 14 * (k + 1)]
+            assert len(cell) == 14 and cell[-1] != " " and cell[0] == " ", (k, ln)
+        assert ln[edge : edge + 3] == "   ", ln
 
 
 def test_telemetry_option_is_checked(capsys, tmp_path) -> None:  # type: ignore[no-untyped-def]

@@ -90,7 +90,7 @@ def _arm_pixels_near(img: np.ndarray, px: np.ndarray, color: tuple[int, ...], r:
     norm = np.linalg.norm(sub, axis=2) * np.linalg.norm(c) + 1e-9
     cos = (sub @ c) / norm
     sat = sub.max(axis=2) - sub.min(axis=2)
-    return int(np.count_nonzero((cos > 0.985) & (sat > 40)))
+    return int(np.count_nonzero((cos > 0.97) & (sat > 40)))
 
 
 def _check_arms_on_screen(page: Any, server: Any, png: str) -> dict[str, Any]:
@@ -116,7 +116,7 @@ def _check_arms_on_screen(page: Any, server: Any, png: str) -> dict[str, Any]:
         text = _text_pixels_above(img, px[2])
         found[lane] = {"plinth_px": px[0].round().tolist(), "accent_pixels": n,
                        "label_px": px[2].round().tolist(), "label_text_pixels": text}  # fmt: skip
-        assert n > 30, f"the {lane} arm's plinth is not where the camera puts it: {found}"
+        assert n > 100, f"the {lane} arm's plinth is not where the camera puts it: {found}"
         assert text > 40, f"the {lane} lane's label is not drawn where expected: {found}"
     return found
 
