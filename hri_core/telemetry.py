@@ -193,8 +193,8 @@ class RunResult:
             vals = [s["ratios"].get(f"{key}_{n}_over_fixed") for n in names]
             if all(v is None for v in vals):
                 continue
-            cells = "".join(f"{'—':>14}" if v is None else f"{v:>14.3f}" for v in vals)
-            lines.append(f"{label:<24}{cells}   ratio")
+            ratio_cells = "".join(f"{'—':>14}" if v is None else f"{v:>14.3f}" for v in vals)
+            lines.append(f"{label:<24}{ratio_cells}   ratio")
         return "\n".join(lines)
 
 
