@@ -59,6 +59,7 @@ from starlette.websockets import WebSocketDisconnect, WebSocketState
 from hri_core.errors import ConfigError
 from hri_core.run import axis_names
 
+from .api_docs import install_offline_docs
 from .guard import AUTH_HELP, COOKIE, MAX_IN_FLIGHT, Guard, token_ok
 from .live_params import LiveParams, ParamsUpdate
 from .recording_store import list_recordings
@@ -373,7 +374,10 @@ def create_api(
         ),
         version="0.1.0",
         default_response_class=FiniteJSONResponse,
+        docs_url=None,  # served from local files below: /docs works offline
+        redoc_url=None,
     )
+    install_offline_docs(app)
     app.state.session = session
     snapshots = StateSnapshots(session, dumps, latest_max_age_s, metrics_max_age_s)
     app.state.snapshots = snapshots
