@@ -9,17 +9,20 @@ from collections.abc import Callable
 import numpy as np
 
 from .lane import Lane
+from .plants.cache import PlantCache
 from .scenario import Scenario
 from .telemetry import LaneTelemetry, RunResult
 
 Progress = Callable[[float, float, float], None]  # (sim time, duration, wall time) [s]
 
 
-def build_lanes(sc: Scenario, steps: int) -> dict[str, Lane]:
+def build_lanes(sc: Scenario, steps: int, plants: PlantCache | None = None) -> dict[str, Lane]:
+    """One lane per configured rest policy, each on its own plant: a new one, or one of
+    ``plants`` (a study worker's cache; the lane's reset puts it back at rest)."""
     lanes: dict[str, Lane] = {}
     q0 = np.asarray(sc.spec.plant.q0, float) if sc.spec.plant.q0 is not None else None
-    for rest, cfg in sc.build_lane_configs().items():
-        plant = sc.make_plant()
+    for slot, (rest, cfg) in enumerate(sc.build_lane_configs().items()):
+        plant = sc.make_plant() if plants is None else plants.plant(sc, slot)
         lane = Lane(rest, cfg, plant, capacity=steps)
         lane.reset(q0)
         lanes[rest] = lane
@@ -31,12 +34,16 @@ def axis_names(n: int) -> tuple[str, ...]:
 
 
 def run_scenario(
-    sc: Scenario, duration: float | None = None, progress: Progress | None = None
+    sc: Scenario,
+    duration: float | None = None,
+    progress: Progress | None = None,
+    plants: PlantCache | None = None,
 ) -> RunResult:
-    """Step both lanes for ``duration: [s]`` (default: the scenario's)."""
+    """Step both lanes for ``duration: [s]`` (default: the scenario's). ``plants``: build
+    the lanes on cached plants instead of new ones (see :class:`PlantCache`)."""
     T = sc.duration if duration is None else duration
     steps = max(1, round(T / sc.dt))
-    lanes = build_lanes(sc, steps)
+    lanes = build_lanes(sc, steps, plants)
     x0 = tuple(float(v) for v in next(iter(lanes.values())).x0)
     t = np.arange(steps) * sc.dt
     x_Hd = np.ascontiguousarray(sc.intention(x0).sample(t))
@@ -94,6 +101,7 @@ def run_scenario(
         ref = run_scenario(
             sc.with_overrides(["controller.kind=model_based", "metrics.compare_model_based=false"]),
             duration=duration,
+            plants=plants,
         )
         keys = (
             "impedance_error_rms",
