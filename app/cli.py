@@ -1,5 +1,5 @@
-"""The ``hri`` command: ``hri run``, ``hri bench`` (and, with the browser demo,
-``hri serve``). A thin layer: the work is in ``hri_core``."""
+"""The ``hri`` command: ``hri run``, ``hri study``, ``hri bench`` (and, with the browser
+demo, ``hri serve``). A thin layer: the work is in ``hri_core``."""
 
 from __future__ import annotations
 
@@ -60,6 +60,51 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(
             f"real-time factor {result.meta['real_time_factor']:.1f}x; wrote {out}/"
             f"summary.json, telemetry.csv, {', '.join(summary['figures'])}"
+        )
+    return 0
+
+
+def _study_progress(enabled: bool):  # type: ignore[no-untyped-def]
+    last = [0.0]
+
+    def show(finished: int, total: int, new: int, elapsed: float) -> None:
+        now = time.monotonic()
+        if not enabled or (now - last[0] < 0.5 and finished < total):
+            return
+        last[0] = now
+        frac = finished / total if total else 1.0
+        rate = new / elapsed if elapsed > 0 and new else 0.0
+        eta = f"ETA {(total - finished) / rate:5.0f} s" if rate else "ETA     ? s"
+        print(
+            f"\r[{'#' * int(30 * frac):<30}] {finished}/{total} runs  {rate:5.2f} runs/s  {eta}",
+            end="" if finished < total else "\n",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    return show
+
+
+def cmd_study(args: argparse.Namespace) -> int:
+    from hri_core.study.engines import make_engine
+    from hri_core.study.runner import run_study
+    from hri_core.study.spec import load_study
+
+    study = load_study(args.study)
+    engine = make_engine(args.engine, args.workers, args.address)
+    out = Path(args.out)
+    res = run_study(
+        study,
+        out,
+        engine,
+        telemetry=args.telemetry,
+        progress=_study_progress(not args.quiet),
+    )
+    if not args.quiet:
+        print(
+            f"{res.runs} runs ({res.skipped} done before, {res.done} now, {res.errors} with an "
+            f"error) on {engine.name} x{engine.workers} in {res.wall_s:.1f} s; wrote {out}/"
+            "results.parquet, results.csv, report.html"
         )
     return 0
 
@@ -135,6 +180,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     r.add_argument("--quiet", action="store_true", help="print nothing on success")
     r.set_defaults(fn=cmd_run)
+    st = sub.add_parser(
+        "study", help="many runs: a grid and/or a population, on local processes or Ray"
+    )
+    st.add_argument("study", help="study TOML file (see studies/)")
+    st.add_argument("--out", required=True, help="results folder (rerun to resume)")
+    st.add_argument("--workers", type=int, help="worker processes (default: one per core)")
+    st.add_argument("--engine", choices=("local", "ray"), default="local")
+    st.add_argument("--address", help="join this Ray cluster (e.g. ray://head:10001)")
+    st.add_argument("--telemetry", action="store_true", help="keep every run's telemetry (Parquet)")
+    st.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
+    st.set_defaults(fn=cmd_study)
     b = sub.add_parser("bench", help="benchmark one lane step and a two-lane run")
     b.add_argument("--scenario", help="scenario TOML (default: paper_time_varying)")
     b.add_argument("--duration", type=float, default=20.0, help="two-lane run length [s]")

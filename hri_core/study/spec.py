@@ -294,13 +294,7 @@ class Study:
         grid_point: int | None = None
         if self.grid:
             grid_point = point
-            rest = point
-            sizes = [len(v) for v in self.grid.values()]
-            idx = []
-            for n in reversed(sizes):  # the last key varies fastest
-                rest, i = divmod(rest, n)
-                idx.append(i)
-            for (key, vals), i in zip(self.grid.items(), reversed(idx), strict=True):
+            for (key, vals), i in zip(self.grid.items(), self.grid_indices(point), strict=True):
                 values[key] = self._broadcast(key, vals[i])
                 params.update(flatten_value(key, vals[i]))
         subject: int | None = None
@@ -312,6 +306,15 @@ class Study:
                 values[key] = v
                 params.update(flatten_value(key, v))
         return RunSpec(index, grid_point, subject, behaviour, values, params)
+
+    def grid_indices(self, point: int) -> tuple[int, ...]:
+        """The index into each grid key's values of grid point ``point`` (the last key
+        varies fastest)."""
+        idx = []
+        for vals in reversed(list(self.grid.values())):
+            point, i = divmod(point, len(vals))
+            idx.append(i)
+        return tuple(reversed(idx))
 
     def runs(self) -> Iterator[RunSpec]:
         for i in range(self.n_runs):

@@ -80,7 +80,7 @@ def lane_rows(summary: dict[str, Any], lanes: tuple[str, ...], ref: str | None) 
         m["flags"] = {f: int(m.get("flags", {}).get(f, 0)) for f in FLAG_NAMES.values()}
         row: dict[str, Any] = {"lane": name, "status": "ok"}
         row.update(flatten_metrics(m))
-        if ref_m is not None:
+        if ref_m is not None and name != ref:
             for key in RATIO_METRICS:
                 a, b = m.get(key), ref_m.get(key)
                 ok = isinstance(a, int | float) and isinstance(b, int | float) and b != 0
