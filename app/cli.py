@@ -65,19 +65,22 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def _study_progress(enabled: bool):  # type: ignore[no-untyped-def]
+    """A bar redrawn in place on a terminal; elsewhere (a log) a line every 10 s."""
     last = [0.0]
+    tty = sys.stderr.isatty()
 
     def show(finished: int, total: int, new: int, elapsed: float) -> None:
         now = time.monotonic()
-        if not enabled or (now - last[0] < 0.5 and finished < total):
+        if not enabled or (now - last[0] < (0.5 if tty else 10.0) and finished < total):
             return
         last[0] = now
         frac = finished / total if total else 1.0
         rate = new / elapsed if elapsed > 0 and new else 0.0
         eta = f"ETA {(total - finished) / rate:5.0f} s" if rate else "ETA     ? s"
         print(
-            f"\r[{'#' * int(30 * frac):<30}] {finished}/{total} runs  {rate:5.2f} runs/s  {eta}",
-            end="" if finished < total else "\n",
+            ("\r" if tty else "")
+            + f"[{'#' * int(30 * frac):<30}] {finished}/{total} runs  {rate:5.2f} runs/s  {eta}",
+            end="" if tty and finished < total else "\n",
             file=sys.stderr,
             flush=True,
         )
@@ -105,6 +108,12 @@ def cmd_study(args: argparse.Namespace) -> int:
             f"{res.runs} runs ({res.skipped} done before, {res.done} now, {res.errors} with an "
             f"error) on {engine.name} x{engine.workers} in {res.wall_s:.1f} s; wrote {out}/"
             "results.parquet, results.csv, report.html"
+        )
+    restarts = getattr(engine, "restarts", 0)
+    if restarts:
+        print(
+            f"a worker died: the pool was restarted {restarts} time(s) and its runs redone",
+            file=sys.stderr,
         )
     return 0
 

@@ -225,8 +225,7 @@ class _Report:
 
             pos = z[np.isfinite(z) & (z > 0)]
             norm = LogNorm(pos.min(), pos.max()) if pos.size and pos.max() > pos.min() else None
-            cmap = plt.get_cmap("viridis").copy()
-            cmap.set_bad("0.85")
+            cmap = plt.get_cmap("viridis").with_extremes(bad="0.85")
             im = ax.pcolormesh(np.arange(nx + 1), np.arange(ny + 1), shown, cmap=cmap, norm=norm)
             for i in range(nx):
                 for j in range(ny):
@@ -353,7 +352,7 @@ def write_report(
 (every lane) from its own scenario file.</p>
 {rep.worst(folder)}
 <h2 id="study">The study file</h2>
-<pre>{html.escape(study.text)}</pre>
+<pre>{html.escape(study.text, quote=False)}</pre>
 </body></html>
 """
     path = folder / "report.html"
