@@ -592,8 +592,6 @@ def resolve_scenario_path(name_or_path: str | Path, base_dir: Path | None = None
         + ", ".join(shipped_scenarios()),
         key="scenario",
     )
-
-
 DEFAULT_REPLAY_BASE = {1: "paper_time_varying.toml", 3: "panda_reach.toml"}
 
 
