@@ -8,6 +8,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from .errors import ConfigError
 from .lane import Lane
 from .plants.cache import PlantCache
 from .scenario import Scenario
@@ -16,16 +17,28 @@ from .telemetry import LaneTelemetry, RunResult
 Progress = Callable[[float, float, float], None]  # (sim time, duration, wall time) [s]
 
 
-def build_lanes(sc: Scenario, steps: int, plants: PlantCache | None = None) -> dict[str, Lane]:
-    """One lane per configured rest policy, each on its own plant: a new one, or one of
-    ``plants`` (a study worker's cache; the lane's reset puts it back at rest)."""
+def build_lanes(
+    sc: Scenario, steps: int, names: list[str] | None = None, plants: PlantCache | None = None
+) -> dict[str, Lane]:
+    """The scenario's lanes (``names``: a subset, in that order), each on its own plant,
+    at rest at the start posture. ``plants``: take the plants from a study worker's
+    cache instead of building new ones (the lane's reset puts a plant back at rest)."""
+    configs = sc.build_lane_configs()
+    if names is not None:
+        unknown = [n for n in names if n not in configs]
+        if unknown:
+            raise ConfigError(
+                f"no lane {unknown[0]!r} in scenario {sc.name}; it has {', '.join(configs)}",
+                key="lanes",
+            )
+        configs = {n: configs[n] for n in names}
     lanes: dict[str, Lane] = {}
     q0 = np.asarray(sc.spec.plant.q0, float) if sc.spec.plant.q0 is not None else None
-    for slot, (rest, cfg) in enumerate(sc.build_lane_configs().items()):
+    for slot, (name, cfg) in enumerate(configs.items()):
         plant = sc.make_plant() if plants is None else plants.plant(sc, slot)
-        lane = Lane(rest, cfg, plant, capacity=steps)
+        lane = Lane(name, cfg, plant, capacity=steps)
         lane.reset(q0)
-        lanes[rest] = lane
+        lanes[name] = lane
     return lanes
 
 
@@ -37,19 +50,21 @@ def run_scenario(
     sc: Scenario,
     duration: float | None = None,
     progress: Progress | None = None,
+    lanes: list[str] | None = None,
     plants: PlantCache | None = None,
 ) -> RunResult:
-    """Step both lanes for ``duration: [s]`` (default: the scenario's). ``plants``: build
-    the lanes on cached plants instead of new ones (see :class:`PlantCache`)."""
+    """Step the scenario's lanes (or the named subset ``lanes``) together for
+    ``duration: [s]`` (default: the scenario's), all fed the same x_Hd(t). ``plants``:
+    build the lanes on cached plants instead of new ones (see :class:`PlantCache`)."""
     T = sc.duration if duration is None else duration
     steps = max(1, round(T / sc.dt))
-    lanes = build_lanes(sc, steps, plants)
-    x0 = tuple(float(v) for v in next(iter(lanes.values())).x0)
+    built = build_lanes(sc, steps, lanes, plants)
+    x0 = tuple(float(v) for v in next(iter(built.values())).x0)
     t = np.arange(steps) * sc.dt
     x_Hd = np.ascontiguousarray(sc.intention(x0).sample(t))
-    for lane in lanes.values():
+    for lane in built.values():
         lane.last_target[:] = x_Hd[0]
-    lane_list = list(lanes.values())
+    lane_list = list(built.values())
     for lane in lane_list:  # the first step compiles the kernels (once per install): untimed
         lane.step(t[0], x_Hd[0], 0)
     wall0 = time.perf_counter()
@@ -77,7 +92,7 @@ def run_scenario(
             info=info,
             axis_names=axis_names(info.n_human),
         )
-        for name, lane in lanes.items()
+        for name, lane in built.items()
     }
     meta = {
         "plant": info.name,

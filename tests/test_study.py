@@ -64,6 +64,18 @@ def test_runs_on_cached_plants_match_runs_on_new_plants(name: str) -> None:
     assert again == fresh
 
 
+def test_plant_cache_keys_on_what_the_plant_is_built_from() -> None:
+    """The hand's mass is part of the simulated plant: another mass, another plant."""
+    sc = load_scenario(SCENARIOS / "paper_time_varying.toml")
+    cache = PlantCache()
+    a = cache.plant(sc, 0)
+    assert cache.plant(sc.with_overrides(["limb.G_H=[9.0]"]), 0) is a  # the human only
+    assert cache.plant(sc.with_overrides(["limb.M_H=[0.002]"]), 0) is not a
+    assert cache.plant(sc.with_overrides(["dt=0.002"]), 0) is not a
+    assert cache.plant(sc, 1) is not a  # every lane of a run has its own
+    assert cache.built == 4
+
+
 # -- study files -------------------------------------------------------------------------
 def test_runs_are_the_cross_product_of_grid_and_population(tmp_path: Path) -> None:
     p = _study(

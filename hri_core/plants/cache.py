@@ -26,10 +26,10 @@ class PlantCache:
 
     @staticmethod
     def key(sc: Any) -> str:
-        """What the plant's construction depends on: the plant section without the
-        start posture (``reset`` sets that) and the time step [s]."""
-        spec = sc.spec.plant.model_dump(mode="json", exclude={"q0"})
-        return json.dumps({"plant": spec, "dt": sc.dt}, sort_keys=True)
+        """What the plant's construction depends on (``Scenario.plant_spec``: not the
+        start posture, which ``reset`` sets)."""
+        kind, kwargs = sc.plant_spec()
+        return json.dumps([kind, kwargs], sort_keys=True)
 
     def plant(self, sc: Any, slot: int) -> Plant:
         k = (self.key(sc), slot)

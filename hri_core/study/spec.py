@@ -355,11 +355,8 @@ class Study:
 
 
 def lane_names(sc: Scenario) -> tuple[str, ...]:
-    """The lanes a scenario runs, by name."""
-    names = getattr(sc, "lane_names", None)
-    if names is not None:
-        return tuple(names() if callable(names) else names)
-    return tuple(sc.build_lane_configs())
+    """The lanes a scenario runs, by name (its ``[lanes]`` table)."""
+    return tuple(sc.lane_names())
 
 
 def _check_key(key: str, where: str) -> None:

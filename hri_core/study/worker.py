@@ -109,7 +109,7 @@ class Worker:
         data = {**task.scenario, "duration": 5 * float(task.scenario.get("dt", 1e-3))}
         try:
             sc = Scenario.from_dict(data, Path(task.base_dir))
-            run_scenario(sc, plants=self.plants).summary()
+            run_scenario(sc, lanes=list(task.lanes), plants=self.plants).summary()
         except (HriError, ValueError, FloatingPointError):
             pass  # the run itself will report it
 
@@ -120,7 +120,7 @@ class Worker:
         self.runs += 1
         try:
             sc = Scenario.from_dict(task.scenario, Path(task.base_dir))
-            result = run_scenario(sc, plants=self.plants)
+            result = run_scenario(sc, lanes=list(task.lanes), plants=self.plants)
             summary = result.summary()
             rows = lane_rows(summary, task.lanes, task.reference_lane)
         except (HriError, ValueError, FloatingPointError) as exc:
