@@ -60,7 +60,7 @@ def test_runs_on_cached_plants_match_runs_on_new_plants(name: str) -> None:
     run_scenario(other, plants=cache)
     built = cache.built
     again = run_scenario(sc, plants=cache).summary()["lanes"]
-    assert cache.built == built == 2  # one per lane slot, reused by the second run
+    assert cache.built == built == len(sc.lane_names())  # one per lane, reused
     assert again == fresh
 
 

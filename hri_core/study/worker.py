@@ -84,7 +84,7 @@ def lane_rows(summary: dict[str, Any], lanes: tuple[str, ...], ref: str | None) 
             for key in RATIO_METRICS:
                 a, b = m.get(key), ref_m.get(key)
                 ok = isinstance(a, int | float) and isinstance(b, int | float) and b != 0
-                row[f"{key}_over_{ref}"] = _finite(a / b) if ok else None  # type: ignore[operator]
+                row[f"{key}_over_{ref}"] = _finite(a / b) if ok else None
         rows.append(row)
     return rows
 
