@@ -209,7 +209,16 @@ class _Report:
             fig.tight_layout()
             return _svg(fig)
         nx, ny = len(grid[keys[0]]), len(grid[keys[1]])
+        from matplotlib.colors import LogNorm
+
         fig, axes = plt.subplots(1, len(lanes), figsize=(5.2 * len(lanes), 4.2), squeeze=False)
+        # one colour scale for every lane, from the cells that are drawn
+        drawn = [
+            float(np.median(v))
+            for c, v in cells.items()
+            if c not in bad and v and float(np.median(v)) > 0
+        ]
+        norm = LogNorm(min(drawn), max(drawn)) if drawn and max(drawn) > min(drawn) else None
         for ax, lane in zip(axes[0], lanes, strict=True):
             z = np.full((ny, nx), np.nan)
             for i in range(nx):
@@ -221,10 +230,6 @@ class _Report:
                 for j in range(ny):
                     mask[j, i] = (lane, i, j) in bad
             shown = np.ma.array(z, mask=mask | ~np.isfinite(z))
-            from matplotlib.colors import LogNorm
-
-            pos = z[np.isfinite(z) & (z > 0)]
-            norm = LogNorm(pos.min(), pos.max()) if pos.size and pos.max() > pos.min() else None
             cmap = plt.get_cmap("viridis").with_extremes(bad="0.85")
             im = ax.pcolormesh(np.arange(nx + 1), np.arange(ny + 1), shown, cmap=cmap, norm=norm)
             for i in range(nx):
