@@ -432,3 +432,47 @@ def test_progress_reports_every_run(tmp_path: Path) -> None:
         report=False,
     )
     assert seen == [(0, 3, 0), (1, 3, 1), (2, 3, 2), (3, 3, 3)]
+
+
+def test_panda_alpha_sweep_reports_a_line_over_the_grid(tmp_path: Path) -> None:
+    st = load_study(REPO / "studies" / "ci_panda_alpha.toml")
+    res = run_study(st, tmp_path / "o", InlineEngine())
+    rows = pq.read_table(tmp_path / "o" / "results.parquet").to_pylist()
+    assert [r["estimator.alpha"] for r in rows if r["lane"] == "intent"] == [1.0, 3.5, 12.0]
+    assert all(r["status"] == "ok" for r in rows)
+    html = (tmp_path / "o" / "report.html").read_text()
+    assert res.report is not None and html.count("<svg") == 2
+
+
+def test_population_study_rows_carry_subject_and_sampled_values(tmp_path: Path) -> None:
+    p = _study(
+        tmp_path,
+        """
+name = "pop"
+scenario = "paper_time_varying"
+lanes = ["fixed", "intent"]
+set = { duration = 0.3 }
+[population]
+n = 3
+seed = 11
+params = { "limb.G_H" = { dist = "loguniform", lo = 1.0, hi = 10.0 } }
+[[population.behaviours]]
+name = "slow"
+set = { "intention.reaches.0.duration" = 2.5 }
+[[population.behaviours]]
+name = "fast"
+set = { "intention.reaches.0.duration" = 0.8 }
+""",
+    )
+    st = load_study(p)
+    run_study(st, tmp_path / "o", InlineEngine(), report=False)
+    rows = pq.read_table(tmp_path / "o" / "results.parquet").to_pylist()
+    assert [(r["subject"], r["lane"]) for r in rows] == [
+        (i, ln) for i in range(3) for ln in ("fixed", "intent")
+    ]
+    assert st.population is not None
+    for r in rows:
+        s = st.population.subject(r["subject"])
+        assert r["behaviour"] == s.behaviour
+        assert r["limb.G_H"] == s.values["limb.G_H"][0]
+        assert r["intention.reaches.0.duration"] == s.values["intention.reaches.0.duration"]
