@@ -257,22 +257,29 @@ def test_report_is_self_contained(inline_run: tuple[Study, Path]) -> None:
 
 
 def test_stability_classification() -> None:
-    ok = {"status": "ok", "steps": 1000, "flags.rate_limited": 10, "sim_warnings": 0}
+    ok = {"status": "ok", "stable": True, "diverged": False, "chatter": False}
     assert stability(ok) == "ok"
-    assert stability({**ok, "flags.rate_limited": 400}) == "chatter"
-    assert stability({**ok, "flags.bad_state": 1}) == "diverged"
+    assert stability({**ok, "stable": False, "chatter": True}) == "chatter"
+    assert stability({**ok, "stable": False, "diverged": True, "chatter": True}) == "diverged"
     assert stability({"status": "error"}) == "error"
-    assert stability({**ok, "stable": False}) == "unstable"  # the lane metrics' own verdict
 
 
-def test_the_ci_grid_finds_the_chattering_corner(inline_run: tuple[Study, Path]) -> None:
+def test_the_ci_grid_finds_the_unstable_corner(inline_run: tuple[Study, Path]) -> None:
     """The stiff-damped human (C_H = 0.8 N·m·s/rad, beyond the ~0.4 bound of DESIGN.md)
-    makes the intent lane chatter; the fixed lane stays calm."""
+    makes the intent lane unstable; the fixed lane stays calm. The verdict columns are
+    hri_core.metrics.stability's, against the fixed lane of the same run."""
+    from hri_core.metrics import CHATTER_TV_RATIO
+
     _, out = inline_run
     rows = pq.read_table(out / "results.parquet").to_pylist()
-    verdict = {(r["limb.C_H"], r["lane"]): stability(r) for r in rows}
-    assert verdict[(0.8, "intent")] == "chatter"
-    assert verdict[(0.05, "intent")] == "ok" and verdict[(0.8, "fixed")] == "ok"
+    verdict = {(r["limb.G_H"], r["limb.C_H"], r["lane"]): stability(r) for r in rows}
+    assert verdict[(1.0, 0.8, "intent")] in ("chatter", "diverged")
+    assert verdict[(1.0, 0.05, "intent")] == "ok" and verdict[(1.0, 0.8, "fixed")] == "ok"
+    for r in rows:
+        tv = r.get("tau_total_variation_per_s_over_fixed")
+        if r["lane"] != "fixed" and not r["diverged"]:
+            assert r["chatter"] == (tv > CHATTER_TV_RATIO)
+        assert r["stable"] == (not r["diverged"] and not r["chatter"])
 
 
 def test_telemetry_is_kept_per_run_on_request(tmp_path: Path) -> None:

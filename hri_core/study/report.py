@@ -31,28 +31,18 @@ SUMMARY_METRICS = (
     ("tau_total_variation_per_s", "Σ|Δτ| per s"),
 )
 PERCENTILES = (5, 25, 50, 75, 95)
-# Stop-gap classification for cores whose lane metrics carry no stability verdict:
-# a lane whose torque hit the rate limit on more than this share of its steps chatters.
-CHATTER_RATE_LIMITED_SHARE = 0.05
 
 
 def stability(row: dict[str, Any]) -> str:
-    """``"ok"``, ``"chatter"``, ``"diverged"`` or ``"error"`` for one (run, lane) row:
-    the lane metrics' own verdict (``stability`` / ``stable``) when they carry one; else
-    simulator faults mean diverged and a torque at its rate limit on more than
-    :data:`CHATTER_RATE_LIMITED_SHARE` of the steps means chatter."""
+    """``"ok"``, ``"chatter"``, ``"diverged"`` or ``"error"`` for one (run, lane) row,
+    from the verdict columns of :func:`hri_core.metrics.stability` (diverged: the safety
+    layer or the simulator stepped in; chatter: torque total variation over 3x the
+    reference lane's)."""
     if row.get("status") != "ok":
         return "error"
-    verdict = row.get("stability")
-    if isinstance(verdict, str) and verdict:
-        return "ok" if verdict in ("ok", "stable") else verdict
-    if row.get("stable") is not None:
-        return "ok" if row["stable"] else "unstable"
-    faults = ("flags.sim_warning", "flags.bad_state", "flags.nonfinite_torque")
-    if any((row.get(f) or 0) > 0 for f in faults) or (row.get("sim_warnings") or 0) > 0:
+    if row.get("diverged"):
         return "diverged"
-    steps = row.get("steps") or 0
-    if steps and (row.get("flags.rate_limited") or 0) > CHATTER_RATE_LIMITED_SHARE * steps:
+    if row.get("chatter"):
         return "chatter"
     return "ok"
 

@@ -45,7 +45,14 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from ..errors import ConfigError
-from ..population import Behaviour, Distribution, Population, _get_dotted, dump_toml
+from ..population import (
+    Behaviour,
+    Distribution,
+    Population,
+    _get_dotted,
+    _list_field,
+    dump_toml,
+)
 from ..scenario import (
     Scenario,
     load_scenario_data,
@@ -202,6 +209,8 @@ class Study:
         self.n_points = math.prod(len(v) for v in grid.values()) if grid else 1
         self.n_subjects = population.spec.n if population is not None else 1
         self.n_runs = self.n_points * self.n_subjects
+        plant = base_data.get("plant", {}).get("kind", "wrist")
+        self.n_axes = 1 if plant == "wrist" else 3  # human axes
 
     # -- construction -------------------------------------------------------------------
     @staticmethod
@@ -274,15 +283,16 @@ class Study:
                     raise ConfigError(f"value {v!r}: {exc}", key=f"grid.{key}") from None
 
     def _broadcast(self, key: str, value: Any) -> Any:
-        """A number for a per-axis list key → that number on every axis."""
-        base = _get_dotted(self.base_data, key)
-        if (
-            isinstance(base, list)
-            and isinstance(value, int | float)
-            and not isinstance(value, bool)
-        ):
-            return [value] * len(base)
-        return value
+        """A number for a per-axis list key → that number on every axis (the rule of a
+        population's ``per_axis = "auto"``)."""
+        if not isinstance(value, int | float) or isinstance(value, bool):
+            return value
+        here = _get_dotted(self.base_data, key)
+        listed = isinstance(here, list) if here is not None else _list_field(key)
+        if not listed:
+            return value
+        n = len(here) if isinstance(here, list) else self.n_axes
+        return [value] * n
 
     # -- runs ---------------------------------------------------------------------------
     def run(self, index: int) -> RunSpec:

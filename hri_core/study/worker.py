@@ -16,7 +16,9 @@ from ..plants.cache import PlantCache
 from ..safety import FLAG_NAMES
 
 # the per-run metrics of a lane that are ratios to the reference lane's
-RATIO_METRICS = ("peak_abs_force", "rms_force", "human_work")
+RATIO_METRICS = ("peak_abs_force", "rms_force", "human_work", "tau_total_variation_per_s")
+# the verdict of metrics.stability that become columns (True/False)
+STABILITY_COLUMNS = ("stable", "diverged", "chatter")
 LONGEST_FLATTENED_LIST = 16  # longer list metrics are left out of the table
 
 
@@ -70,8 +72,12 @@ def _finite(v: Any) -> Any:
 
 def lane_rows(summary: dict[str, Any], lanes: tuple[str, ...], ref: str | None) -> list[dict]:
     """The table rows of a run's ``summary()``: one per lane, every metric flattened,
-    every flag counted (0 when absent, so every row has the same columns) and, for lanes
-    other than the reference, each of :data:`RATIO_METRICS` over the reference lane's."""
+    every flag counted (0 when absent, so every row has the same columns), the lane's
+    stability verdict (:func:`hri_core.metrics.stability`, against the reference lane)
+    and, for lanes other than the reference, each of :data:`RATIO_METRICS` over the
+    reference lane's."""
+    from ..metrics import stability
+
     rows = []
     per_lane = summary["lanes"]
     ref_m = per_lane.get(ref) if ref is not None else None
@@ -80,6 +86,8 @@ def lane_rows(summary: dict[str, Any], lanes: tuple[str, ...], ref: str | None) 
         m["flags"] = {f: int(m.get("flags", {}).get(f, 0)) for f in FLAG_NAMES.values()}
         row: dict[str, Any] = {"lane": name, "status": "ok"}
         row.update(flatten_metrics(m))
+        verdict = stability(per_lane[name], ref_m if name != ref else None)
+        row.update({k: bool(verdict[k]) for k in STABILITY_COLUMNS})
         if ref_m is not None and name != ref:
             for key in RATIO_METRICS:
                 a, b = m.get(key), ref_m.get(key)
