@@ -30,7 +30,7 @@ from .results import Journal, build_table, write_tables
 from .spec import Study, run_id
 from .worker import RunOutcome, RunTask
 
-CONSOLIDATE_S = 15.0
+CONSOLIDATE_S = 15.0  # [s] at least; at most 5 % of the time goes into rebuilding tables
 # (runs finished, runs in the study, runs done in this session, seconds since it began)
 StudyProgress = Callable[[int, int, int, float], None]
 
@@ -136,6 +136,7 @@ def run_study(
 
     t0 = time.monotonic()
     last_tables = [t0]
+    build_s = [0.0]  # how long the last rebuild of the tables took
     done = [0]
 
     def on_result(outcome: RunOutcome) -> None:
@@ -148,9 +149,10 @@ def run_study(
         now = time.monotonic()
         if progress is not None:
             progress(len(finished), study.n_runs, done[0], now - t0)
-        if now - last_tables[0] >= CONSOLIDATE_S:
+        if now - last_tables[0] >= max(CONSOLIDATE_S, 20.0 * build_s[0]):
             write_tables(build_table(table_rows(study, finished)), out)
             last_tables[0] = time.monotonic()
+            build_s[0] = last_tables[0] - now
 
     if progress is not None:
         progress(len(finished), study.n_runs, 0, 0.0)
