@@ -63,6 +63,18 @@ def engine_seconds(study: Study, engine: object, root: Path, tag: str) -> float:
     return time.perf_counter() - t0
 
 
+class Results(dict[str, float]):
+    """Seconds per configuration, printed as each one is measured."""
+
+    def __init__(self, n: int) -> None:
+        super().__init__()
+        self.n = n
+
+    def __setitem__(self, key: str, seconds: float) -> None:
+        super().__setitem__(key, seconds)
+        print(f"  {key:<32} {seconds:7.2f} s  {self.n / seconds:6.2f} runs/s", flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=200)
@@ -73,28 +85,25 @@ def main() -> None:
         root = Path(tmp)
         study = make_study(args.runs, root)
         n = study.n_runs
-        res: dict[str, float] = {}
+        print(f"{n} runs of a 9 s wrist scenario, lanes fixed + intent", flush=True)
+        res = Results(n)
         res["back to back, new plants"] = back_to_back(study, cached=False)
         res["back to back, cached plants"] = back_to_back(study, cached=True)
         res["local, 1 worker"] = engine_seconds(study, LocalEngine(1), root, "l1")
         res["local, 2 workers"] = engine_seconds(study, LocalEngine(2), root, "l2")
         if not args.no_ray:
-            from hri_core.study.ray_engine import RayEngine, _import_ray
+            from hri_core.study.ray_engine import RayEngine, import_ray
 
             res["ray, 2 workers (starts Ray)"] = engine_seconds(
                 study, RayEngine(2), root, "r_start"
             )
-            ray = _import_ray()
-            ray.init(num_cpus=2, include_dashboard=False, _node_ip_address="127.0.0.1")
+            ray = import_ray()
+            running = RayEngine(2)
+            running.connect(ray)  # a Ray that is up before the study starts
             try:
-                res["ray, 2 workers (Ray running)"] = engine_seconds(
-                    study, RayEngine(2), root, "r_up"
-                )
+                res["ray, 2 workers (Ray running)"] = engine_seconds(study, running, root, "r_up")
             finally:
                 ray.shutdown()
-    print(f"\n{n} runs of a 9 s wrist scenario, lanes fixed + intent")
-    for k, s in res.items():
-        print(f"  {k:<32} {s:7.2f} s  {n / s:6.2f} runs/s")
 
     def rate(k: str) -> float:
         return n / res[k]

@@ -203,13 +203,29 @@ def test_local_pool_and_ray_give_the_inline_table(
     run_study(st, tmp_path / "local", local, report=False)
     assert local.restarts == 0
     assert pq.read_table(tmp_path / "local" / "results.parquet").equals(ref)
-    ray = make_engine("ray", 2)  # starts Ray on 127.0.0.1, no dashboard
-    run_study(st, tmp_path / "ray", ray, report=False)
+    from hri_core.study.ray_engine import RayEngine, import_ray
+
+    ray_mod = import_ray(local=True)
+    ray = RayEngine(2)
+    assert ray.connect(ray_mod)  # Ray on this machine, no dashboard
+    try:
+        bound = _listening(("gcs_server", "raylet", "ray::"))
+        assert bound, "no Ray server found listening"
+        assert all(addr.startswith(("127.0.0.1:", "[::ffff:127.0.0.1]:")) for addr in bound), bound
+        run_study(st, tmp_path / "ray", ray, report=False)
+    finally:
+        ray_mod.shutdown()
     assert pq.read_table(tmp_path / "ray" / "results.parquet").equals(ref)
     # the CSV is the same table
     csv_ref = (out / "results.csv").read_text()
     assert (tmp_path / "local" / "results.csv").read_text() == csv_ref
     assert (tmp_path / "ray" / "results.csv").read_text() == csv_ref
+
+
+def _listening(names: tuple[str, ...]) -> list[str]:
+    """Local addresses of the listening TCP sockets of processes named ``names``."""
+    out = subprocess.run(["ss", "-ltnpH"], capture_output=True, text=True, check=True).stdout
+    return [line.split()[3] for line in out.splitlines() if any(f'"{n}' in line for n in names)]
 
 
 def test_table_has_parameters_metrics_and_ratios(inline_run: tuple[Study, Path]) -> None:

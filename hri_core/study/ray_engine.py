@@ -2,10 +2,11 @@
 
 Each actor is a long-lived worker process holding a :class:`~hri_core.study.worker.Worker`
 (its plants are built once and reused). Without ``address`` Ray starts on this machine,
-bound to the loopback interface, without its dashboard and with usage statistics off
-(no network at run time); with ``address`` (``"ray://head:10001"``, ``"head:6379"`` or
-``"auto"``) the study joins that cluster, and this process's ``hri_core`` is shipped with
-the job (``runtime_env.py_modules``) so that every node runs the same code. The nodes
+every server bound to the loopback interface (:func:`import_ray`), without its dashboard
+and with usage statistics off (no network at run time); with ``address``
+(``"ray://head:10001"``, ``"head:6379"`` or ``"auto"``) the study joins that cluster,
+and this process's ``hri_core`` is shipped with the job (``runtime_env.py_modules``) so
+that every node runs the same code. The nodes
 need the package's dependencies (``pip install hri-intent[ray]``); a scenario that reads
 a file (a recorded intention) needs that file at the same path on every node.
 
@@ -27,8 +28,14 @@ from .worker import RunOutcome, RunTask, Worker, error_rows
 OBJECT_STORE_BYTES = 256 * 1024 * 1024  # a local Ray's shared-memory store: rows are small
 
 
-def _import_ray() -> Any:
+def import_ray(local: bool = True) -> Any:
+    """``ray``, imported with usage statistics off; ``local``: a Ray started by this
+    process takes the loopback address as its node address, so that every one of its
+    servers binds 127.0.0.1 only (Ray's own single-machine mode, which it uses on macOS
+    and Windows; on Linux it would bind every interface). Set before Ray is imported."""
     os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    if local:
+        os.environ.setdefault("RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER", "0")
     try:
         import ray
     except ImportError:
@@ -61,8 +68,9 @@ class RayEngine:
         self.workers = workers or 0  # known once connected
         self.pids: list[int] = []  # the actors' process ids (tests kill one)
 
-    def _connect(self, ray: Any) -> bool:
-        """Connect (or start Ray); True when this call started it."""
+    def connect(self, ray: Any) -> bool:
+        """Join the cluster at ``address``, or start Ray on this machine (unless this
+        process is connected already); True when this call started it."""
         if ray.is_initialized():
             return False
         quiet = {"log_to_driver": False, "configure_logging": True, "logging_level": "warning"}
@@ -79,14 +87,13 @@ class RayEngine:
                 num_cpus=self.requested or os.cpu_count() or 1,
                 include_dashboard=False,
                 object_store_memory=OBJECT_STORE_BYTES,
-                _node_ip_address="127.0.0.1",
                 **quiet,
             )
         return True
 
     def run(self, tasks: Iterable[RunTask], on_result: OnResult) -> None:
-        ray = _import_ray()
-        started = self._connect(ray)
+        ray = import_ray(local=self.address is None)
+        started = self.connect(ray)
         try:
             cpus = int(ray.cluster_resources().get("CPU", 1))
             self.workers = self.requested or max(1, cpus)
