@@ -33,9 +33,10 @@ from .intention import (
     Tremor,
     hesitant_reaches,
 )
-from .lane import AssistParams, HoldParams, LaneConfig
+from .lane import HoldParams, LaneConfig
 from .limb import GainSchedule, LimbParams, SensorParams
 from .rbfnn import RbfParams
+from .rest_policy import AssistParams
 from .safety import SafetyParams
 from .schedules import Schedule
 
@@ -140,6 +141,7 @@ class SensorSection(_Strict):
 
 class AssistSection(_Strict):
     mass_ratio: Positive = 1.0
+    gain_ratio: NonNeg = 1.0
     leash: Positive | None = None  # [m or rad]
     workspace_margin: NonNeg = 0.02  # [m or rad]
     oscillation_threshold: NonNeg = 0.2  # [-] 0 switches the guard off
@@ -148,6 +150,7 @@ class AssistSection(_Strict):
     gain_fall_time: Positive = 0.05  # [s]
     gain_recovery_time: Positive = 1.0  # [s]
     velocity_floor: Positive = 0.01  # [m/s or rad/s]
+    edge_deceleration: Positive = 2.0  # [m/s² or rad/s²]
     force_cutoff_hz: NonNeg = 20.0  # [Hz] 0: no filter
 
 

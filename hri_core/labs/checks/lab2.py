@@ -12,7 +12,6 @@ exactly when the function is right).
 
 from __future__ import annotations
 
-import inspect
 from typing import Any
 
 import numpy as np
@@ -24,24 +23,27 @@ from ..common import as_array, build, fmt, rms, wrist_data
 from ..grader import Check, CheckFailed, Context
 
 SIGN_HINT = (
-    "your update has the sign of eq. (17) as printed (Ŵ̇ = −α f S). (14)-(15) "
-    "differentiate f with respect to the true x_Hd, but the robot only changes f through "
-    "its own motion toward x̂_Hd: ∂f/∂x̂_Hd ≈ ∂f/∂x = −G_H (eq. 9). Steepest descent of "
-    "E = ½ f² through what the robot controls gives Ŵ̇ = +α f S: a human pulling ahead "
-    "(f > 0) must raise x̂_Hd"
+    "your update has the sign of eq. (17) as printed. (14)-(15) differentiate f with "
+    "respect to the true x_Hd, but the robot changes f only through its own motion toward "
+    "x̂_Hd: work out ∂f/∂x̂_Hd from eq. (9) and redo the steepest descent of E = ½ f². "
+    "Check the result: when the human pulls ahead (f > 0), which way must x̂_Hd move?"
 )
 NO_DT_HINT = (
     "your step is 1/dt times too large (1000× at 1 kHz): α is a rate per second "
-    "[position/(force·s)], and one sample of (18) adds dt·α·f·S. A per-sample α (the "
-    "paper's 0.01) is α_SI·dt; here α is given per second"
+    "[position/(force·s)], and (18) integrates over time — how much time does one sample "
+    "cover? (The paper's α = 0.01 is a per-sample value; here α is given per second.)"
 )
 DIV_DT_HINT = (
-    "your step is 1/dt² too large: you divided by dt. α is per second, so one sample "
-    "adds α·f·S·dt (multiply by dt)"
+    "your step is 1/dt² too large: dt ended up in the denominator. (18) integrates a rate "
+    "per second over one sample"
 )
 DT2_HINT = (
-    "your step is dt times too small: dt appears twice. α is already per second; "
-    "multiply by dt once (do not also convert α to a per-sample value)"
+    "your step is dt times too small: dt appears twice. α is already per second; convert "
+    "it to one sample only once"
+)
+TINY_HINT = (
+    "with dead_zone = 0 the adaptation never pauses: is there a threshold, a rounding or a "
+    "clipping of f of your own in the update? Only the dead_zone argument may stop it"
 )
 CANDIDATES = (
     ("ok", lambda dt: 1.0, ""),
@@ -69,19 +71,18 @@ def _call(ctx: Context, W: np.ndarray, S: np.ndarray, f: float, alpha: float, dt
 
 
 def check_signature(ctx: Context) -> str:
-    fn = ctx.attr("update_weights")
-    try:
-        sig = inspect.signature(fn)
-    except (TypeError, ValueError):
+    assert ctx.sub is not None
+    params = ctx.sub.params("update_weights")
+    if params is None:
         return "signature not inspectable; accepted"
-    p = sig.parameters.get("dead_zone")
+    p = next((q for q in params if q.name == "dead_zone"), None)
     if p is None:
         raise CheckFailed(
             "update_weights has no parameter dead_zone",
             "add it as an optional last parameter: def update_weights(W, S, f, alpha, dt, "
             "dead_zone=0.0) (Remark 5)",
         )
-    if p.default is inspect.Parameter.empty or p.default != 0:
+    if not p.has_default or isinstance(p.default, bool) or p.default != 0:
         raise CheckFailed(
             f"dead_zone has default {p.default!r}",
             "give it the default 0.0: without a dead zone the adaptation never pauses",
@@ -123,13 +124,14 @@ def check_step(ctx: Context) -> str:
                 "with the default dead_zone = 0 the update never pauses; compare |f| (not "
                 "f) with the dead zone: a negative force must adapt too"
                 if f < 0
-                else "Ŵ(t + dt) = Ŵ(t) + dt·α·f·S (eq. 17/18 with the derived sign)",
+                else "with the default dead_zone = 0 the update never pauses: what does "
+                "(18) add over one sample?",
             )
         if abs(abs(cos) - 1.0) > 1e-9:
             raise CheckFailed(
                 f"your change of Ŵ does not point along S(r) (cosine {cos:.4f})",
-                "eq. (17): Ŵ̇ = α f S(r) — every weight moves in proportion to its basis "
-                "value s_k(r); it does not depend on Ŵ itself",
+                "in eq. (17) every weight moves in proportion to its own basis value s_k(r); "
+                "does your step depend on Ŵ itself?",
             )
     ratios = [(dt, float(got @ want) / float(want @ want)) for dt, _, _, got, want in trials]
     for name, k_of, hint in CANDIDATES:
@@ -144,8 +146,38 @@ def check_step(ctx: Context) -> str:
     ctx.state["diagnosis"] = "other"
     raise CheckFailed(
         f"your ΔŴ is {ks} × dt·α·f·S",
-        "it should be exactly 1: Ŵ(t + dt) = Ŵ(t) + dt·α·f·S. Does it scale with f and α "
-        "linearly, with f's sign?",
+        "it should be exactly 1 at every dt. Does your step scale linearly with f, α and "
+        "dt, and keep f's sign?",
+    )
+
+
+TINY_FORCES = (1e-4, -3e-3, 0.0199, -0.049, 0.3, 7.0, -40.0)  # [force unit]
+
+
+def check_all_forces(ctx: Context) -> str:
+    """Every |f| > 0 adapts, linearly in f, when dead_zone = 0: a hidden threshold or a
+    clipping of f is found at any run length."""
+    rng = ctx.rng("all_forces")
+    p, dt, alpha = 10, 1e-3, float(rng.uniform(2.0, 20.0))
+    W, S = rng.normal(0, 1, p), rng.uniform(0.05, 1, p)
+    ks = []
+    for f in TINY_FORCES:
+        f = f * float(rng.uniform(0.9, 1.0))
+        want = dt * alpha * f * S
+        got = _call(ctx, W, S, f, alpha, dt) - W
+        if np.allclose(got, 0.0, rtol=0, atol=1e-18):
+            raise CheckFailed(f"with f = {f:.3g} and dead_zone = 0 the weights did not change",
+                              TINY_HINT)  # fmt: skip
+        k = float(got @ want) / float(want @ want)
+        ks.append(k)
+        if abs(k - 1.0) > 1e-6:
+            raise CheckFailed(
+                f"with f = {f:.3g} your ΔŴ is {k:.4g} × dt·α·f·S (exactly 1 at the forces "
+                "of the check above)",
+                TINY_HINT,
+            )
+    return (
+        f"adapts at every |f| from {min(map(abs, TINY_FORCES)):g} to {max(map(abs, TINY_FORCES)):g}"
     )
 
 
@@ -168,7 +200,7 @@ def check_dead_zone(ctx: Context) -> str:
                 "Remark 5: the adaptation is switched off while |f| < dead_zone; return Ŵ "
                 "unchanged then",
             )
-    for f in (0.5, -0.5, -2.0):
+    for f in (0.5, -0.5, -2.0, 0.301):
         got = _call(ctx, W, S, f, alpha, dt, dead_zone=dz)
         if np.allclose(got, W, rtol=0, atol=1e-15):
             hint = (
@@ -299,10 +331,12 @@ def check_ideal_dead_zone(ctx: Context) -> str:
     hold = res["t"] >= 0.6 * ctx.duration
     f_hold = np.abs(res["f"][hold])
     x_hold = res["x"][hold]
-    if f_hold.max() > dz * 1.02 + 1e-9:
+    ref = _ideal_loop(ctx, dz, "ideal_dead_zone", ref_update)  # the same draw, eq. (18)
+    ref_max = float(np.max(np.abs(ref["f"][hold])))
+    if f_hold.max() > max(dz * 1.02, 1.02 * ref_max) + 1e-9:
         raise CheckFailed(
             f"ideal loop with dead zone {dz:g} N·m: while the human holds still, |f| stays "
-            f"up to {fmt(f_hold.max())} N·m",
+            f"up to {fmt(f_hold.max())} N·m (with (18) and the dead zone: {fmt(ref_max)})",
             "outside the dead zone the adaptation must go on until |f| < dead_zone",
         )
     ok = np.isfinite(res["dW"]) & (res["s_max"] > 1e-6)  # where S(r) has not underflowed
@@ -426,13 +460,15 @@ def check_wrist_loop(ctx: Context) -> str:
 
 
 RETURNS = "returns the new weights"
+STEP = "direction and size of one step (random p, f, α, dt)"
 DEAD_ZONE = "dead zone (Remark 5)"
 CHECKS = [
     Check("signature with the optional dead_zone", check_signature),
     Check(RETURNS, check_returns),
-    Check("direction and size of one step (random p, f, α, dt)", check_step, (RETURNS,)),
+    Check(STEP, check_step, (RETURNS,)),
+    Check("every force adapts when dead_zone = 0 (tiny to large |f|)", check_all_forces, (STEP,)),
     Check(DEAD_ZONE, check_dead_zone, (RETURNS, "signature with the optional dead_zone")),
     Check("ideal 1-DOF closed loop", check_ideal_loop, (RETURNS,)),
-    Check("ideal loop with a dead zone", check_ideal_dead_zone, (DEAD_ZONE,)),
+    Check("ideal loop with a dead zone", check_ideal_dead_zone, (DEAD_ZONE, STEP)),
     Check("the simulated wrist with your update", check_wrist_loop, (RETURNS,)),
 ]
