@@ -10,15 +10,19 @@ import numpy as np
 
 from .errors import ConfigError
 from .lane import Lane
+from .plants.cache import PlantCache
 from .scenario import Scenario
 from .telemetry import LaneTelemetry, RunResult
 
 Progress = Callable[[float, float, float], None]  # (sim time, duration, wall time) [s]
 
 
-def build_lanes(sc: Scenario, steps: int, names: list[str] | None = None) -> dict[str, Lane]:
+def build_lanes(
+    sc: Scenario, steps: int, names: list[str] | None = None, plants: PlantCache | None = None
+) -> dict[str, Lane]:
     """The scenario's lanes (``names``: a subset, in that order), each on its own plant,
-    at rest at the start posture."""
+    at rest at the start posture. ``plants``: take the plants from a study worker's
+    cache instead of building new ones (the lane's reset puts a plant back at rest)."""
     configs = sc.build_lane_configs()
     if names is not None:
         unknown = [n for n in names if n not in configs]
@@ -30,8 +34,8 @@ def build_lanes(sc: Scenario, steps: int, names: list[str] | None = None) -> dic
         configs = {n: configs[n] for n in names}
     lanes: dict[str, Lane] = {}
     q0 = np.asarray(sc.spec.plant.q0, float) if sc.spec.plant.q0 is not None else None
-    for name, cfg in configs.items():
-        plant = sc.make_plant()
+    for slot, (name, cfg) in enumerate(configs.items()):
+        plant = sc.make_plant() if plants is None else plants.plant(sc, slot)
         lane = Lane(name, cfg, plant, capacity=steps)
         lane.reset(q0)
         lanes[name] = lane
@@ -47,12 +51,14 @@ def run_scenario(
     duration: float | None = None,
     progress: Progress | None = None,
     lanes: list[str] | None = None,
+    plants: PlantCache | None = None,
 ) -> RunResult:
     """Step the scenario's lanes (or the named subset ``lanes``) together for
-    ``duration: [s]`` (default: the scenario's), all fed the same x_Hd(t)."""
+    ``duration: [s]`` (default: the scenario's), all fed the same x_Hd(t). ``plants``:
+    build the lanes on cached plants instead of new ones (see :class:`PlantCache`)."""
     T = sc.duration if duration is None else duration
     steps = max(1, round(T / sc.dt))
-    built = build_lanes(sc, steps, lanes)
+    built = build_lanes(sc, steps, lanes, plants)
     x0 = tuple(float(v) for v in next(iter(built.values())).x0)
     t = np.arange(steps) * sc.dt
     x_Hd = np.ascontiguousarray(sc.intention(x0).sample(t))
@@ -111,6 +117,7 @@ def run_scenario(
         ref = run_scenario(
             sc.with_overrides(["controller.kind=model_based", "metrics.compare_model_based=false"]),
             duration=duration,
+            plants=plants,
         )
         keys = (
             "impedance_error_rms",

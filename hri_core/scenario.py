@@ -428,21 +428,29 @@ class Scenario:
         return Scenario.from_dict(data, self.base_dir)
 
     # -- builders --------------------------------------------------------------------------
-    def make_plant(self) -> Any:
+    def plant_spec(self) -> tuple[str, dict[str, Any]]:
+        """The plant's kind and every argument it is built from (a study worker's plant
+        cache keys on this: two scenarios with the same spec can share a plant)."""
         p = self.spec.plant
         hand = max(self.spec.limb.M_H) if self.spec.limb.M_H else 0.0
         if p.kind == "wrist":
+            return "wrist", {"dt": self.dt, "hand_inertia": hand, **p.wrist.model_dump()}
+        return "panda", {
+            "dt": self.dt,
+            "joint_damping": p.panda.joint_damping,
+            "gravity_compensation": p.panda.gravity_compensation,
+            "hand_mass": hand,
+        }
+
+    def make_plant(self) -> Any:
+        kind, kwargs = self.plant_spec()
+        if kind == "wrist":
             from .plants.wrist import WristParams, WristPlant
 
-            return WristPlant(WristParams(dt=self.dt, hand_inertia=hand, **p.wrist.model_dump()))
+            return WristPlant(WristParams(**kwargs))
         from .plants.panda import PandaPlant
 
-        return PandaPlant(
-            dt=self.dt,
-            joint_damping=p.panda.joint_damping,
-            gravity_compensation=p.panda.gravity_compensation,
-            hand_mass=hand,
-        )
+        return PandaPlant(**kwargs)
 
     def build_plant_info(self) -> None:
         """Validate everything that depends on the plant's dimensions."""
