@@ -67,7 +67,6 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
-<<<<<<< HEAD
 def _steps(text: str) -> int:
     """``--every``: a whole number of steps >= 1."""
     try:
@@ -77,7 +76,8 @@ def _steps(text: str) -> int:
     if n < 1:
         raise argparse.ArgumentTypeError(f"must be >= 1, got {n}")
     return n
-=======
+
+
 def _study_progress(enabled: bool):  # type: ignore[no-untyped-def]
     """A bar redrawn in place on a terminal; elsewhere (a log) a line every 10 s."""
     last = [0.0]
@@ -130,7 +130,6 @@ def cmd_study(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
     return 0
->>>>>>> issue12
 
 
 def cmd_bench(args: argparse.Namespace) -> int:

@@ -38,6 +38,7 @@ from .rest_policy import (
     N_RP,
     N_STATE,
     R_FIXED,
+    R_ROBUST,
     REST_POLICIES,
     RP_DEAD,
     AssistParams,
@@ -468,7 +469,9 @@ def lane_kernel(
     _put(row, cols, F_X, x)
     _put(row, cols, F_XD, xd_task)
     _put_nan(row, cols, F_XDD)  # filled by the next step
-    if rest != R_FIXED:
+    if rest == R_ROBUST:  # the robust policy's estimate of the intention is its rest point
+        _put(row, cols, F_X_HAT, ref[0])
+    elif rest != R_FIXED:
         _put(row, cols, F_X_HAT, ref[3])
     else:
         _put_nan(row, cols, F_X_HAT)
@@ -567,9 +570,7 @@ class Lane:
         cfg[C_KLP] = config.sensor.filter_coefficient(self.dt)
         cfg[C_REST] = REST_POLICIES[config.rest]
         cfg[C_CTRL] = 1.0 if self.model_based else 0.0
-        cfg[C_ALPHA] = self.estimator.alpha_signed * (
-            config.assist.gain_ratio if config.rest == "intent_robust" else 1.0
-        )
+        cfg[C_ALPHA] = self.estimator.alpha_signed
         cfg[C_DERIV] = self.estimator.derivative
         cfg[C_RP0 : C_RP0 + N_RP] = pack_rest_params(est_params, config.assist, self.dt)
         if isinstance(ctrl, ModelBasedParams):
@@ -751,12 +752,11 @@ class Lane:
         self._limb_const = False  # re-evaluated at the next step
 
     def set_adaptation(self, alpha: float, dead_zone: float) -> None:
-        """Change the estimator's rate ``alpha: [position/(force·s)]`` (the robust policy
-        adapts at ``assist.gain_ratio`` times it) and ``dead_zone: [N]`` (live demo)."""
+        """Change the estimator's rate ``alpha: [position/(force·s)]`` and ``dead_zone:
+        [N]`` (live demo)."""
         if not (math.isfinite(alpha) and alpha >= 0 and math.isfinite(dead_zone)):
             raise ConfigError("alpha and dead_zone must be finite, alpha >= 0", key="estimator")
-        ratio = self.config.assist.gain_ratio if self.config.rest == "intent_robust" else 1.0
-        self.cfg[C_ALPHA] = self.estimator.params.sign * alpha * ratio
+        self.cfg[C_ALPHA] = self.estimator.params.sign * alpha
         self.cfg[C_RP0 + RP_DEAD] = max(dead_zone, 0.0)
 
     def set_impedance(self, imp: ImpedanceParams) -> None:

@@ -207,6 +207,7 @@ def estimator_step(
     r: np.ndarray,  # (3,) scratch
     ref: np.ndarray,  # (4, n) state: rows x_d, ẋ_d, ẍ_d, x̂_Hd (in/out)
     assist_mass: np.ndarray,  # (n,) [kg or kg·m²] virtual mass of the "passive" rest point
+    assist_gain: float = 1.0,  # [-] the passive rest point's β is this × α SᵀS
 ) -> int:
     """One estimator step for every axis: x̂_Hd (12), Ŵ update (17)/(18) with the derived
     sign, and the rest trajectory x_d, ẋ_d, ẍ_d. Returns the number of axes whose
@@ -242,7 +243,7 @@ def estimator_step(
             # M_a v̇ = f - v/β with β = α SᵀS ≥ 0: the rest point is a virtual mass M_a
             # on a damper 1/β pushed by the force; implicit Euler of the damper (stable
             # for every β, v = 0 when β = 0). Its Ŵ̇ᵀS = β f is the paper's rate.
-            beta = max(alpha_signed * ss, 0.0)
+            beta = max(assist_gain * alpha_signed * ss, 0.0)
             bm = beta * assist_mass[i]
             push = beta * f[i] if adapt else 0.0  # in the dead zone the rest point coasts
             v = (bm * xd_prev + dt * push) / (bm + dt)

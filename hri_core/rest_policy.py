@@ -38,7 +38,8 @@ R_FIXED, R_INTENT, R_ROBUST = (REST_POLICIES[k] for k in ("fixed", "intent", "in
 # Indices into the policy's packed parameters (pack_rest_params).
 RP_DT, RP_DEAD, RP_DERIV, RP_OMEGA, RP_NORMB, RP_LEASH, RP_WSM, RP_FLP = range(8)
 RP_OSC_ON, RP_OSC_HP, RP_OSC_T, RP_OSC_DOWN, RP_OSC_UP, RP_OSC_VF, RP_BRAKE = range(8, 15)
-N_RP = 15
+RP_GAIN = 15
+N_RP = 16
 # Rows of the policy's state array ``state`` (N_STATE, nh).
 S_HP1, S_HP2, S_VPREV, S_PBAND, S_PALL, S_FLP = range(6)
 N_STATE = 6
@@ -51,8 +52,9 @@ class AssistParams:
 
     - ``mass_ratio: [-]`` virtual mass of the passive rest point, M_a = ratio × M_d per
       axis; ≥ 1 keeps the rendered admittance passive (the theory note).
-    - ``gain_ratio: [-]`` the policy adapts at gain_ratio × the estimator's α (passivity
-      holds for any α ≥ 0, so it may assist more than the paper's lane can).
+    - ``gain_ratio: [-]`` the rest point moves at gain_ratio × the network's rate
+      (β = gain_ratio·α SᵀS; passivity holds for any β ≥ 0, so it may assist more than
+      the paper's lane can); the network itself adapts at the estimator's α.
     - ``leash: [m or rad]`` the rest point stays within this distance of the handle
       (None: no leash); adaptation stops while it pulls on the leash (anti-windup).
     - ``workspace_margin: [m or rad]`` with a workspace box, the rest point stays within
@@ -114,6 +116,7 @@ def pack_rest_params(est: RbfParams, assist: AssistParams, dt: float) -> np.ndar
     p[RP_OSC_UP] = assist.gain_recovery_time
     p[RP_OSC_VF] = assist.velocity_floor
     p[RP_BRAKE] = assist.edge_deceleration
+    p[RP_GAIN] = assist.gain_ratio
     return p
 
 
@@ -210,6 +213,7 @@ def rest_step(
         r,
         ref,
         assist_mass,
+        rp[RP_GAIN] if robust else 1.0,
     )
     if paused > 0:
         flags |= FLAG_DEAD_ZONE

@@ -17,7 +17,11 @@ FIELDS: tuple[tuple[str, str, str], ...] = (
     ("x", "nh", "handle position"),
     ("xd", "nh", "handle velocity"),
     ("xdd", "nh", "handle acceleration produced by this step's torque"),
-    ("x_hat", "nh", "x̂_Hd, the network's estimate (NaN in a fixed-rest lane)"),
+    (
+        "x_hat",
+        "nh",
+        "x̂_Hd: the network's estimate (intent), the rest point (intent_robust), NaN (fixed)",
+    ),
     ("x_d", "nh", "rest position of the target impedance (7)"),
     ("xd_d", "nh", "its velocity"),
     ("xdd_d", "nh", "its acceleration"),

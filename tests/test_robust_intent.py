@@ -57,7 +57,7 @@ def test_rest_point_is_a_function_of_the_measurements_only() -> None:
     rp = pack_rest_params(est.params, cfg.assist, sc.dt)
     state = np.zeros((N_STATE, 1))
     aw = np.ones(2)
-    alpha = est.alpha_signed * cfg.assist.gain_ratio
+    alpha = est.alpha_signed
     S, r = np.zeros(est.params.p), np.zeros(3)
     x_d = np.empty(steps)
     for k in range(steps):
