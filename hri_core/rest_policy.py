@@ -38,11 +38,11 @@ R_FIXED, R_INTENT, R_ROBUST = (REST_POLICIES[k] for k in ("fixed", "intent", "in
 # Indices into the policy's packed parameters (pack_rest_params).
 RP_DT, RP_DEAD, RP_DERIV, RP_OMEGA, RP_NORMB, RP_LEASH, RP_WSM, RP_FLP = range(8)
 RP_OSC_ON, RP_OSC_HP, RP_OSC_T, RP_OSC_DOWN, RP_OSC_UP, RP_OSC_VF, RP_BRAKE = range(8, 15)
-RP_GAIN = 15
-N_RP = 16
+RP_GAIN, RP_TARE_N = 15, 16
+N_RP = 17
 # Rows of the policy's state array ``state`` (N_STATE, nh).
-S_HP1, S_HP2, S_VPREV, S_PBAND, S_PALL, S_FLP = range(6)
-N_STATE = 6
+S_HP1, S_HP2, S_VPREV, S_PBAND, S_PALL, S_FLP, S_TARE, S_TARE_N = range(8)
+N_STATE = 8
 
 
 @dataclass(frozen=True)
@@ -66,6 +66,8 @@ class AssistParams:
       above it the assist gain falls with time constant ``gain_fall_time: [s]``; it recovers at rate
       1/``gain_recovery_time: [s]``. ``velocity_floor: [m/s or rad/s]`` keeps the share
       near 0 at rest. A threshold of 0 switches the guard off.
+    - ``tare_s: [s]`` the sensor offset is averaged over the first tare_s of a run, as a
+      robot application zeroes its force sensor at start, and subtracted (0: no tare).
     - ``force_cutoff_hz: [Hz]`` first-order low-pass of the force this lane acts on
       (0: none), so that sensor noise does not reach the torque through (28).
     """
@@ -82,6 +84,7 @@ class AssistParams:
     velocity_floor: float = 0.01
     edge_deceleration: float = 2.0
     force_cutoff_hz: float = 20.0
+    tare_s: float = 0.1
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.mass_ratio) and self.mass_ratio > 0):
@@ -90,6 +93,8 @@ class AssistParams:
             raise ConfigError(f"must be >= 0, got {self.gain_ratio!r}", key="assist.gain_ratio")
         if self.leash is not None and not (math.isfinite(self.leash) and self.leash > 0):
             raise ConfigError(f"must be > 0, got {self.leash!r}", key="assist.leash")
+        if not (math.isfinite(self.tare_s) and 0 <= self.tare_s <= 5.0):
+            raise ConfigError(f"must be in [0, 5] s, got {self.tare_s!r}", key="assist.tare_s")
         if not (math.isfinite(self.workspace_margin) and self.workspace_margin >= 0):
             raise ConfigError(
                 f"must be >= 0, got {self.workspace_margin!r}", key="assist.workspace_margin"
@@ -117,6 +122,7 @@ def pack_rest_params(est: RbfParams, assist: AssistParams, dt: float) -> np.ndar
     p[RP_OSC_VF] = assist.velocity_floor
     p[RP_BRAKE] = assist.edge_deceleration
     p[RP_GAIN] = assist.gain_ratio
+    p[RP_TARE_N] = round(assist.tare_s / dt)
     return p
 
 
@@ -148,7 +154,17 @@ def rest_step(
     robust = rest == R_ROBUST
     has_box = box.shape[1] == nh
     leash = rp[RP_LEASH]
+    taring = False
     if robust:
+        # tare: the first tare_s of a run, the sensor's offset is averaged (the human
+        # at rest) and the rest point waits; afterwards it is subtracted
+        if state[S_TARE_N, 0] < rp[RP_TARE_N]:
+            taring = True
+            for i in range(nh):
+                state[S_TARE, i] += (f[i] - state[S_TARE, i]) / (state[S_TARE_N, i] + 1.0)
+                state[S_TARE_N, i] += 1.0
+        for i in range(nh):
+            f[i] -= state[S_TARE, i]
         if rp[RP_FLP] < 1.0:  # low-pass the force this lane acts on (AssistParams)
             for i in range(nh):
                 state[S_FLP, i] += rp[RP_FLP] * (f[i] - state[S_FLP, i])
@@ -184,7 +200,7 @@ def rest_step(
     g = aw[1] if robust else 1.0
     fin = np.empty(nh)
     for i in range(nh):
-        fin[i] = g * f[i]
+        fin[i] = 0.0 if taring else g * f[i]
         if robust:
             out = ref[0, i] - x[i]
             if leash > 0.0 and abs(out) >= leash * 0.999 and out * f[i] > 0.0:

@@ -152,6 +152,7 @@ class AssistSection(_Strict):
     velocity_floor: Positive = 0.01  # [m/s or rad/s]
     edge_deceleration: Positive = 2.0  # [m/s² or rad/s²]
     force_cutoff_hz: NonNeg = 20.0  # [Hz] 0: no filter
+    tare_s: Annotated[float, Field(ge=0, le=5, allow_inf_nan=False)] = 0.1  # [s]
 
 
 class LaneSection(_Strict):
