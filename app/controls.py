@@ -33,6 +33,10 @@ MESSAGE_TTL_S = 20.0  # [s] an informational message stays this long
 PARAM_FIELDS: tuple[tuple[str, str, str, str, str], ...] = (
     ("G_H", "G_H (human)", "the human limb's stiffness (eq. 8)", "N/m", "N·m/rad"),
     ("C_H", "C_H (human)", "the human limb's damping (eq. 8)", "N·s/m", "N·m·s/rad"),
+    ("M_H", "M_H (hand)", "the hand's mass, carried by both arms (restarts both lanes)", "kg",
+     "kg·m²"),
+    ("delay", "delay (human)", "reflex delay of 40 % of the response (restarts both lanes)", "s",
+     "s"),
     ("M_d", "M_d (target)", "target inertia of the impedance model (eq. 7)", "kg", "kg·m²"),
     ("C_d", "C_d (target)", "target damping of the impedance model (eq. 7)", "N·s/m", "N·m·s/rad"),
     ("G_d", "G_d (target)", "target stiffness (eq. 7); 0 as in the paper", "N/m",
@@ -146,6 +150,12 @@ class ControlPanel:
                 hint="adaptive robust controller (eq. 28-29) or computed torque with the model",
             )  # fmt: skip
             self.field_msg["inner_loop"] = gui.add_markdown("", visible=False)
+            self.policy_dd = gui.add_dropdown(
+                "Right arm", ("intent_robust", "intent"), initial_value=p.intent_policy,
+                hint="intent_robust: the robust intention policy (docs/robust_intent.md); "
+                "intent: the paper's (11)-(18) as printed",
+            )  # fmt: skip
+            self.field_msg["intent_policy"] = gui.add_markdown("", visible=False)
             self.teach_cb = gui.add_checkbox(
                 "Teaching mode", p.teaching_mode,
                 hint="Panda: bound the handle speed to 0.25 m/s (ISO/TS 15066 reduced speed)",
@@ -337,6 +347,8 @@ class ControlPanel:
                 changes[key] = v
         if self.inner_dd.value != cur.inner_loop:
             changes["inner_loop"] = self.inner_dd.value
+        if self.policy_dd.value != cur.intent_policy:
+            changes["intent_policy"] = self.policy_dd.value
         if bool(self.teach_cb.value) != bool(getattr(cur, "teaching_mode", False)):
             changes["teaching_mode"] = bool(self.teach_cb.value)
         self._clear_field_messages()
@@ -371,6 +383,9 @@ class ControlPanel:
         if force or self.inner_dd.value == self._synced.get("inner_loop", self.inner_dd.value):
             self.inner_dd.value = p.inner_loop
         self._synced["inner_loop"] = p.inner_loop
+        if force or self.policy_dd.value == self._synced.get("intent_policy", self.policy_dd.value):
+            self.policy_dd.value = p.intent_policy
+        self._synced["intent_policy"] = p.intent_policy
         teach = bool(getattr(p, "teaching_mode", False))
         if force or self.teach_cb.value == self._synced.get("teaching_mode", teach):
             self.teach_cb.value = teach
@@ -467,6 +482,8 @@ class ControlPanel:
             color = "#c0392b" if text != "ok" else "#27ae60"
             flags.append(f"{name} <span style='color:{color}'>{text}</span>")
         parts.append(extra + " · " + " · ".join(flags))
+        for warning in lat.get("warnings", []):
+            parts.append(f"<span style='color:#c0392b'>**⚠ {warning}**</span>")
         status = "  \n".join(parts)
         if self.status_md.content != status:
             self.status_md.content = status

@@ -23,6 +23,7 @@ import numpy as np
 from hri_core.errors import ConfigError
 from hri_core.impedance import ImpedanceParams
 from hri_core.lane import Lane
+from hri_core.metrics import live_warnings
 from hri_core.plants.base import PlantInfo
 from hri_core.run import axis_names
 from hri_core.safety import FLAG_STALE_INPUT, flag_names
@@ -450,6 +451,7 @@ class LiveSession(TelemetryReader):
             if self.tick_count == 0:
                 return out
             k = (self.tick_count - 1) % self.capacity
+            out["warnings"] = self._warnings()
             for name, lane in self.lanes.items():
                 row = lane.rows[k]
                 rec = {}
@@ -460,6 +462,28 @@ class LiveSession(TelemetryReader):
                 rec["flag_names"] = flag_names(flags)
                 out["lanes"][name] = rec
             return out
+
+    def _warnings(self) -> list[str]:
+        """Oscillation and windup warnings over the last second (metrics.live_warnings)."""
+        n = min(self.tick_count, round(1.0 / self.dt), self.capacity)
+        if n < 2:
+            return []
+        idx = (np.arange(self.tick_count - n, self.tick_count)) % self.capacity
+        lanes = {}
+        for name, lane in self.lanes.items():
+            sl = lane.layout.slices()
+            rows = lane.rows[idx]
+            leash = lane.config.assist.leash if lane.config.rest == "intent_robust" else None
+            lanes[name] = (
+                lane.name,
+                rows[:, sl["tau"]],
+                rows[:, sl["x"]],
+                rows[:, sl["x_hat"]],
+                rows[:, sl["f"]],
+                leash or 0.0,
+            )
+        windup = 0.5 if self.robot == "panda" else 1.0  # [m] / [rad] far beyond any reach
+        return live_warnings(lanes, self.dt, windup)
 
     def ramping(self) -> list[str]:
         """Names of the parameters being ramped in right now."""

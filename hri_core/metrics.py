@@ -128,3 +128,38 @@ def stability(m: dict[str, Any], ref: dict[str, Any] | None) -> dict[str, Any]:
         "tv_ratio_to_fixed": tv_ratio,
         "safety_flags": flags,
     }
+
+
+def live_warnings(
+    lanes: dict[str, tuple[str, np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]],
+    dt: float,
+    windup_distance: float,
+) -> list[str]:
+    """Warnings for a live view from the last second of each lane: ``lanes[slot] =
+    (name, tau (T, nq), x (T, nh), x_hat (T, nh), f (T, nh), leash)``, the fixed lane
+    first.
+
+    - **oscillates**: the torque total variation per second exceeds
+      :data:`CHATTER_TV_RATIO` × the fixed lane's and 1 N·m/s (the chatter criterion of
+      :func:`stability`);
+    - **winds up**: its estimate x̂_Hd runs ahead of the handle, in the direction the
+      human pushes, by more than ``windup_distance: [m or rad]`` (or sits on its leash).
+    """
+    out: list[str] = []
+    tv: dict[str, float] = {}
+    for slot, (_n, tau, _x, _xh, _f, _l) in lanes.items():
+        span = max((tau.shape[0] - 1) * dt, dt)
+        tv[slot] = float(np.abs(np.diff(tau, axis=0)).sum() / span) if tau.shape[0] > 1 else 0.0
+    ref = next(iter(tv.values()), 0.0)
+    for i, (slot, (name, _tau, x, x_hat, f, leash)) in enumerate(lanes.items()):
+        if i > 0 and tv[slot] > max(CHATTER_TV_RATIO * ref, 1.0):
+            times = tv[slot] / max(ref, 1e-9)
+            out.append(f"{name} lane oscillates (torque varies {times:.0f}x the fixed lane's)")
+        ok = np.isfinite(x_hat).all(axis=1) & np.isfinite(f).all(axis=1)
+        if ok.any():
+            ahead = x_hat[ok][-1] - x[ok][-1]
+            gap = float(np.linalg.norm(ahead))
+            limit = min(windup_distance, 0.999 * leash) if leash > 0 else windup_distance
+            if gap >= limit and float(ahead @ f[ok][-1]) > 0.0:
+                out.append(f"{name} lane's estimate winds up ({gap:.2g} ahead of the handle)")
+    return out

@@ -128,8 +128,11 @@ def test_state_before_and_after_ticks() -> None:
 
 
 def test_intent_lane_needs_less_force_than_fixed_lane() -> None:
-    """The paper's claim, through the API: a step of the handle on the wrist, 3 s."""
+    """The paper's claim, through the API: a step of the handle on the wrist, 3 s, with
+    the right-hand arm on the paper's policy."""
     session, client = make()
+    r = client.put("/api/params", json={"intent_policy": "intent"})
+    assert r.status_code == 200, r.text
     assert client.put("/api/handle", json={"x_Hd": [0.5]}).status_code == 200
     ticks(session, 3000)
     m = client.get("/api/state").json()["metrics"]
@@ -661,3 +664,36 @@ def test_classroom_endpoint_reports_the_seats() -> None:
     room = {"seats": 3, "taken": 1, "turned_away": 0, "clients": [{"client_id": 4}]}
     client = TestClient(create_api(session, classroom=lambda: room))
     assert client.get("/api/classroom").json() == room
+
+
+def test_robust_arm_needs_less_force_on_a_voluntary_motion() -> None:
+    """The default right-hand arm (robust policy) against the fixed arm, through the
+    API: the handle moved along a 0.25 Hz sine of 0.3 rad, as a hand would."""
+    session, client = make()
+    assert client.get("/api/params").json()["params"]["intent_policy"] == "intent_robust"
+    for k in range(60):  # 6 s, a handle update every 0.1 s
+        x = 0.3 * math.sin(2 * math.pi * 0.25 * 0.1 * k)
+        assert client.put("/api/handle", json={"x_Hd": [x]}).status_code == 200
+        ticks(session, 100)
+    m = client.get("/api/state").json()["metrics"]
+    assert m["intent"]["peak_abs_force"] < 0.5 * m["fixed"]["peak_abs_force"], m
+    assert m["intent"]["human_work"] < 0.5 * m["fixed"]["human_work"], m
+
+
+def test_robust_arm_holds_still_with_the_stiffest_human() -> None:
+    """Issue #11, live: with G_H = 5000 N/m (the GUI's top value) and matching damping
+    (C_H = 0.05 s × G_H), the robust arm at rest moves its torques no more than the
+    fixed arm does: total variation per second at most the fixed arm's."""
+    session, client = make("panda")
+    r = client.put("/api/params", json={"G_H": 5000.0, "C_H": 250.0, "ramp_s": 0.0})
+    assert r.status_code == 200, r.text
+    ticks(session, 500)  # settle the parameter change
+    session.reset()
+    ticks(session, 3000)
+    tv = {}
+    for name, lane in session.lanes.items():
+        tau = lane.rows[:3000, lane.layout.slices()["tau"]]
+        tv[name] = float(abs(tau[1:] - tau[:-1]).sum() / 3.0)
+        flags = lane.rows[:3000, lane.layout.slices()["flags"]][:, 0].astype(int)
+        assert not (flags & ~(1 << 5)).any(), (name, set(flags.tolist()))  # only the box
+    assert tv["intent"] <= tv["fixed"] + 1e-9, tv

@@ -122,3 +122,23 @@ def test_assist_params_are_validated() -> None:
     for bad in ({"mass_ratio": 0.0}, {"leash": -1.0}, {"gain_ratio": float("nan")}):
         with pytest.raises(Exception, match="assist"):
             AssistParams(**bad)  # type: ignore[arg-type]
+
+
+def test_live_view_warns_when_a_lane_oscillates_or_winds_up() -> None:
+    """The demo's warning (issue #11): a stiff wrist human (30 N·m/rad) makes the paper's
+    lane chatter and its estimate run ahead; with the robust policy on the right arm the
+    same human raises no warning."""
+    from app.session import LiveSession
+
+    s = LiveSession("wrist")
+    s.update_params({"intent_policy": "intent", "G_H": 30.0, "C_H": 0.6, "ramp_s": 0.0})
+    s.set_handle([0.3])
+    for _ in range(2000):
+        s.tick()
+    warnings = s.latest()["warnings"]
+    assert any("intent lane oscillates" in w for w in warnings), warnings
+    s.update_params({"intent_policy": "intent_robust"})
+    s.set_handle([0.3])
+    for _ in range(2000):
+        s.tick()
+    assert s.latest()["warnings"] == []
