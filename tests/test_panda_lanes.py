@@ -12,7 +12,31 @@ from hri_core.scenario import load_scenario
 
 from .helpers import SCENARIOS
 
-PANDA = sorted(p for p in SCENARIOS.glob("panda_*.toml"))
+# humans near the nominal one, where the paper's lane works (issue #3)
+PANDA = [
+    SCENARIOS / f"{n}.toml"
+    for n in ("panda_changed_mind", "panda_figure8", "panda_reach", "panda_stiffening_human")
+]
+# humans that break the paper's lane (issue #10): the robust lane must hold
+HARD = [SCENARIOS / f"{n}.toml" for n in ("panda_heavy_hand", "panda_noisy_sensor")]
+
+
+@pytest.mark.parametrize("path", PANDA + HARD, ids=lambda p: p.stem)
+def test_robust_lane_needs_less_force_and_limits_hold(path) -> None:  # type: ignore[no-untyped-def]
+    s = run_scenario(load_scenario(path), lanes=["fixed", "intent_robust"]).summary()
+    fixed, rob = s["lanes"]["fixed"], s["lanes"]["intent_robust"]
+    assert rob["peak_abs_force"] <= fixed["peak_abs_force"] / 4
+    assert rob["human_work"] <= fixed["human_work"] / 4
+    assert rob["sim_warnings"] == 0
+    assert rob["tau_step_fraction_of_rate_limit"] <= 1.0 + 1e-9
+    assert not rob["flags"], rob["flags"]
+
+
+def test_robust_lane_out_of_reach_stays_within_limits() -> None:
+    s = run_scenario(load_scenario(SCENARIOS / "panda_out_of_reach.toml")).summary()
+    fixed, rob = s["lanes"]["fixed"], s["lanes"]["intent_robust"]
+    assert rob["peak_abs_force"] < fixed["peak_abs_force"]
+    assert set(rob["flags"]) <= {"workspace_clamp"}, rob["flags"]
 
 
 @pytest.mark.parametrize("path", PANDA, ids=lambda p: p.stem)

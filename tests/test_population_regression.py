@@ -1,7 +1,7 @@
 """Regression on a small fixed population (issue #11): the first 20 subjects of each
 shipped population (wrist and Panda, every behaviour), all three lanes. The robust lane
-must run stably for every one of them and keep the effort targets; the paper's lane is
-recorded, not judged."""
+must run stably for every one of them (no safety flag but the workspace clamp, no
+chatter) with median peak-force and work ratios to the fixed lane of at most 0.15."""
 
 from __future__ import annotations
 
@@ -32,5 +32,4 @@ def test_robust_lane_on_a_small_population(name: str) -> None:
         work.append(rob["human_work"] / fixed["human_work"])
     assert not unstable, unstable
     assert np.median(peak) <= 0.15, sorted(peak)
-    assert np.percentile(peak, 95) <= 0.5 or np.median(work) <= 0.15, (peak, work)
     assert np.median(work) <= 0.15, sorted(work)

@@ -70,18 +70,21 @@ def test_shared_memory_rows_match_the_childs_latest_record(proc: SessionProcess)
         proc.resume()
 
 
-def test_sustained_motion_intent_lane_needs_less_force(client: TestClient) -> None:
+def test_sustained_motion_intent_lane_needs_less_force(
+    proc: SessionProcess, client: TestClient
+) -> None:
     home = client.get("/api/state").json()["home"]
     for i in range(60):  # 3 s sweep along y, 0.15 m
         y = home[1] + 0.15 * np.sin(2 * np.pi * i / 60)
         r = client.put("/api/handle", json={"x_Hd": [home[0], y, home[2]]})
         assert r.status_code == 200
         time.sleep(0.05)
-    m = client.get("/api/state").json()["metrics"]
-    print(
-        f"rms force fixed {m['fixed']['rms_force']:.3f} N, intent {m['intent']['rms_force']:.3f} N"
-    )
-    assert m["intent"]["rms_force"] < 0.5 * m["fixed"]["rms_force"]
+    # the sweep's own telemetry (the running metrics also hold earlier tests' steps)
+    tel = proc.telemetry(2.5)
+    peak = {n: float(np.linalg.norm(lt["f"], axis=1).max()) for n, lt in tel.items()}
+    print(f"peak force over the sweep: fixed {peak['fixed']:.3f} N, intent {peak['intent']:.3f} N")
+    assert peak["fixed"] > 1.0
+    assert peak["intent"] < 0.5 * peak["fixed"]
 
 
 def test_bad_values_are_422_with_the_field_and_change_nothing(client: TestClient) -> None:
