@@ -33,10 +33,6 @@ MESSAGE_TTL_S = 20.0  # [s] an informational message stays this long
 PARAM_FIELDS: tuple[tuple[str, str, str, str, str], ...] = (
     ("G_H", "G_H (human)", "the human limb's stiffness (eq. 8)", "N/m", "N·m/rad"),
     ("C_H", "C_H (human)", "the human limb's damping (eq. 8)", "N·s/m", "N·m·s/rad"),
-    ("M_H", "M_H (hand)", "the hand's mass, carried by both arms (restarts both lanes)", "kg",
-     "kg·m²"),
-    ("delay", "delay (human)", "reflex delay of 40 % of the response (restarts both lanes)", "s",
-     "s"),
     ("M_d", "M_d (target)", "target inertia of the impedance model (eq. 7)", "kg", "kg·m²"),
     ("C_d", "C_d (target)", "target damping of the impedance model (eq. 7)", "N·s/m", "N·m·s/rad"),
     ("G_d", "G_d (target)", "target stiffness (eq. 7); 0 as in the paper", "N/m",
@@ -150,12 +146,7 @@ class ControlPanel:
                 hint="adaptive robust controller (eq. 28-29) or computed torque with the model",
             )  # fmt: skip
             self.field_msg["inner_loop"] = gui.add_markdown("", visible=False)
-            self.policy_dd = gui.add_dropdown(
-                "Right arm", ("intent_robust", "intent"), initial_value=p.intent_policy,
-                hint="intent_robust: the robust intention policy (docs/robust_intent.md); "
-                "intent: the paper's (11)-(18) as printed",
-            )  # fmt: skip
-            self.field_msg["intent_policy"] = gui.add_markdown("", visible=False)
+
             self.teach_cb = gui.add_checkbox(
                 "Teaching mode", p.teaching_mode,
                 hint="Panda: bound the handle speed to 0.25 m/s (ISO/TS 15066 reduced speed)",
@@ -347,8 +338,7 @@ class ControlPanel:
                 changes[key] = v
         if self.inner_dd.value != cur.inner_loop:
             changes["inner_loop"] = self.inner_dd.value
-        if self.policy_dd.value != cur.intent_policy:
-            changes["intent_policy"] = self.policy_dd.value
+
         if bool(self.teach_cb.value) != bool(getattr(cur, "teaching_mode", False)):
             changes["teaching_mode"] = bool(self.teach_cb.value)
         self._clear_field_messages()

@@ -503,6 +503,9 @@ def _apply_params(data: dict[str, Any], p: LiveParams) -> dict[str, Any]:
     data["limb"]["M_H"] = [p.M_H] * n
     data["limb"]["delay"] = p.delay
     data["limb"]["delayed_fraction"] = LIVE_DELAYED_FRACTION
+    # no sensor tare live: a reset may come while the person moves the handle, and the
+    # demo's sensor has no offset to remove
+    data.setdefault("assist", {})["tare_s"] = 0.0
     data["impedance"] = {"M_d": [p.M_d] * n, "C_d": [p.C_d] * n, "G_d": [p.G_d] * n}
     est = data.setdefault("estimator", {})
     est.pop("alpha_per_sample", None)

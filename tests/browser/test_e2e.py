@@ -60,6 +60,7 @@ def test_rest_handle_moves_both_arms_and_intent_needs_less_force(
     server, browser, artifacts
 ) -> None:  # type: ignore[no-untyped-def]
     page = _open(browser, server.view)
+    _send(server.api + "/api/params", "PUT", {"intent_policy": "intent"})  # the paper's claim
     _send(server.api + "/api/reset", "POST")
     time.sleep(0.5)
     s0 = _get(server.api + "/api/state")
