@@ -288,7 +288,8 @@ def toml_value(v: Any) -> str:
     raise ConfigError(f"cannot write {type(v).__name__} as TOML", key="population")
 
 
-def _format(exc: ValidationError) -> ConfigError:
+def format_validation_error(exc: ValidationError) -> ConfigError:
+    """A pydantic error as one line naming the key (population and study files)."""
     err = exc.errors()[0]
     key = ".".join(str(p) for p in err["loc"]) or "(top level)"
     msg = err["msg"].removeprefix("Value error, ")
@@ -318,7 +319,7 @@ class Population:
         try:
             spec = PopulationFile.model_validate(data)
         except ValidationError as exc:
-            raise _format(exc) from None
+            raise format_validation_error(exc) from None
         base = resolve_scenario_path(spec.base, base_dir)
         sc = load_scenario(base)
         n_axes = 1 if sc.spec.plant.kind == "wrist" else 3

@@ -52,6 +52,7 @@ from ..population import (
     _get_dotted,
     _list_field,
     dump_toml,
+    format_validation_error,
 )
 from ..scenario import (
     Scenario,
@@ -90,17 +91,6 @@ class StudyFile(_Strict):
     population: PopulationSection | None = None
     worst: Annotated[int, Field(ge=0, le=1000)] = 10  # worst runs listed in the report
     notes: dict[str, str] = {}
-
-
-def _format(exc: ValidationError) -> ConfigError:
-    err = exc.errors()[0]
-    key = ".".join(str(p) for p in err["loc"]) or "(top level)"
-    msg = err["msg"].removeprefix("Value error, ")
-    if err["type"] == "extra_forbidden":
-        msg = "unknown key"
-    elif err["type"] == "missing":
-        msg = "required key is missing"
-    return ConfigError(msg, key=key)
 
 
 def grid_values(key: str, axis: Any) -> list[Any]:
@@ -222,7 +212,7 @@ class Study:
         try:
             spec = StudyFile.model_validate(data)
         except ValidationError as exc:
-            raise _format(exc) from None
+            raise format_validation_error(exc) from None
         if not spec.name or not all(c.isalnum() or c in "-_" for c in spec.name):
             raise ConfigError("letters, digits, '-' and '_' only", key="name")
         population, base = _population(spec, base_dir)
