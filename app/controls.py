@@ -146,7 +146,6 @@ class ControlPanel:
                 hint="adaptive robust controller (eq. 28-29) or computed torque with the model",
             )  # fmt: skip
             self.field_msg["inner_loop"] = gui.add_markdown("", visible=False)
-
             self.teach_cb = gui.add_checkbox(
                 "Teaching mode", p.teaching_mode,
                 hint="Panda: bound the handle speed to 0.25 m/s (ISO/TS 15066 reduced speed)",
@@ -338,7 +337,6 @@ class ControlPanel:
                 changes[key] = v
         if self.inner_dd.value != cur.inner_loop:
             changes["inner_loop"] = self.inner_dd.value
-
         if bool(self.teach_cb.value) != bool(getattr(cur, "teaching_mode", False)):
             changes["teaching_mode"] = bool(self.teach_cb.value)
         self._clear_field_messages()
@@ -373,9 +371,6 @@ class ControlPanel:
         if force or self.inner_dd.value == self._synced.get("inner_loop", self.inner_dd.value):
             self.inner_dd.value = p.inner_loop
         self._synced["inner_loop"] = p.inner_loop
-        if force or self.policy_dd.value == self._synced.get("intent_policy", self.policy_dd.value):
-            self.policy_dd.value = p.intent_policy
-        self._synced["intent_policy"] = p.intent_policy
         teach = bool(getattr(p, "teaching_mode", False))
         if force or self.teach_cb.value == self._synced.get("teaching_mode", teach):
             self.teach_cb.value = teach
