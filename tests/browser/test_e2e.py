@@ -68,16 +68,23 @@ def test_rest_handle_moves_both_arms_and_intent_needs_less_force(
     x0 = {n: np.array(s0["lanes"][n]["x"]) for n in ("fixed", "intent")}
     # a sustained motion: the handle swept sideways and back, 20 updates per second
     t0 = time.monotonic()
+    moved = dict.fromkeys(x0, 0.0)  # the largest displacement of each arm during the sweep
+    i = 0
     while time.monotonic() - t0 < 6.0:
         ph = time.monotonic() - t0
         target = home + np.array([0.0, 0.15 * np.sin(2 * np.pi * ph / 3.0), 0.0])
         _send(server.api + "/api/handle", "PUT", {"x_Hd": target.tolist()})
+        if i % 5 == 0:
+            lanes = _get(server.api + "/api/state")["lanes"]
+            for n in x0:
+                d = float(np.linalg.norm(np.array(lanes[n]["x"]) - x0[n]))
+                moved[n] = max(moved[n], d)
+        i += 1
         time.sleep(0.05)
     s1 = _get(server.api + "/api/state")
     page.screenshot(path=str(artifacts / "e2e_rest_motion.png"), timeout=90_000)
     for n in ("fixed", "intent"):
-        moved = np.linalg.norm(np.array(s1["lanes"][n]["x"]) - x0[n])
-        assert moved > 0.01, (n, moved)  # both arms followed the handle
+        assert moved[n] > 0.01, (n, moved)  # both arms followed the handle
     m = s1["metrics"]
     print("metrics during the sweep:", json.dumps(m))
     assert m["intent"]["rms_force"] < 0.5 * m["fixed"]["rms_force"]
