@@ -45,6 +45,27 @@ WS_HZ = 20.0  # [messages/s] asked by each subscriber (the server's default)
 SEQ = re.compile(r'"seq":(\d+)\}$')
 
 
+def arun(coro: Any) -> Any:
+    """``asyncio.run(coro)`` in a thread of its own, so that it works even where the
+    calling thread already runs an event loop (pytest after Playwright's sync API)."""
+    import threading
+
+    box: dict[str, Any] = {}
+
+    def target() -> None:
+        try:
+            box["value"] = asyncio.run(coro)
+        except BaseException as exc:  # re-raised in the caller
+            box["error"] = exc
+
+    t = threading.Thread(target=target, name="bench-load-loop")
+    t.start()
+    t.join()
+    if "error" in box:
+        raise box["error"]
+    return box.get("value")
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -295,7 +316,7 @@ def run(
             finally:
                 sampler.cancel()
 
-        asyncio.run(main())
+        arun(main())
         wall = time.perf_counter() - wall0
         h1 = httpx.get(f"{srv.base}/api/health", timeout=10).json()
         for s in stalled_socks:
@@ -397,7 +418,7 @@ def service_times(n: int = 300) -> dict[str, dict[str, float]]:
                         }
                 return out
 
-            return asyncio.run(measure())
+            return arun(measure())
         finally:
             session.stop()
 

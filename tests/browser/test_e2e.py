@@ -81,6 +81,7 @@ def test_rest_handle_moves_both_arms_and_intent_needs_less_force(
                 moved[n] = max(moved[n], d)
         i += 1
         time.sleep(0.05)
+    time.sleep(1.5)  # the running metrics are refreshed once a second
     s1 = _get(server.api + "/api/state")
     page.screenshot(path=str(artifacts / "e2e_rest_motion.png"), timeout=90_000)
     for n in ("fixed", "intent"):
