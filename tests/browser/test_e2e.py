@@ -10,27 +10,14 @@ from __future__ import annotations
 
 import json
 import time
-import urllib.request
 from typing import Any
 
 import numpy as np
 import pytest
 
+from ..helpers import http_get, http_send
+
 pytestmark = pytest.mark.browser
-
-
-def _get(url: str) -> Any:
-    with urllib.request.urlopen(url, timeout=5) as r:
-        return json.loads(r.read())
-
-
-def _send(url: str, method: str, body: Any = None) -> Any:
-    data = None if body is None else json.dumps(body).encode()
-    req = urllib.request.Request(
-        url, data=data, method=method, headers={"content-type": "application/json"}
-    )
-    with urllib.request.urlopen(req, timeout=10) as r:
-        return json.loads(r.read())
 
 
 def _open(browser: Any, url: str) -> Any:
@@ -60,10 +47,10 @@ def test_rest_handle_moves_both_arms_and_intent_needs_less_force(
     server, browser, artifacts
 ) -> None:  # type: ignore[no-untyped-def]
     page = _open(browser, server.view)
-    _send(server.api + "/api/params", "PUT", {"intent_policy": "intent"})  # the paper's claim
-    _send(server.api + "/api/reset", "POST")
+    http_send(server.api + "/api/params", "PUT", {"intent_policy": "intent"})  # the paper's claim
+    http_send(server.api + "/api/reset", "POST")
     time.sleep(0.5)
-    s0 = _get(server.api + "/api/state")
+    s0 = http_get(server.api + "/api/state")
     home = np.array(s0["home"])
     x0 = {n: np.array(s0["lanes"][n]["x"]) for n in ("fixed", "intent")}
     # a sustained motion: the handle swept sideways and back, 20 updates per second
@@ -73,16 +60,16 @@ def test_rest_handle_moves_both_arms_and_intent_needs_less_force(
     while time.monotonic() - t0 < 6.0:
         ph = time.monotonic() - t0
         target = home + np.array([0.0, 0.15 * np.sin(2 * np.pi * ph / 3.0), 0.0])
-        _send(server.api + "/api/handle", "PUT", {"x_Hd": target.tolist()})
+        http_send(server.api + "/api/handle", "PUT", {"x_Hd": target.tolist()})
         if i % 5 == 0:
-            lanes = _get(server.api + "/api/state")["lanes"]
+            lanes = http_get(server.api + "/api/state")["lanes"]
             for n in x0:
                 d = float(np.linalg.norm(np.array(lanes[n]["x"]) - x0[n]))
                 moved[n] = max(moved[n], d)
         i += 1
         time.sleep(0.05)
     time.sleep(1.5)  # the running metrics are refreshed once a second
-    s1 = _get(server.api + "/api/state")
+    s1 = http_get(server.api + "/api/state")
     page.screenshot(path=str(artifacts / "e2e_rest_motion.png"), timeout=90_000)
     for n in ("fixed", "intent"):
         assert moved[n] > 0.01, (n, moved)  # both arms followed the handle
@@ -108,7 +95,7 @@ def _gizmo_pixels(png: str) -> np.ndarray:
 
 
 def test_dragging_the_gizmo_moves_the_handle(server, browser, artifacts) -> None:  # type: ignore[no-untyped-def]
-    _send(server.api + "/api/reset", "POST")
+    http_send(server.api + "/api/reset", "POST")
     page = _open(browser, server.view)
     before = artifacts / "e2e_drag_before.png"
     page.screenshot(path=str(before), timeout=90_000)
@@ -120,7 +107,7 @@ def test_dragging_the_gizmo_moves_the_handle(server, browser, artifacts) -> None
     _u, _, vt = np.linalg.svd(near - near.mean(axis=0), full_matrices=False)
     d = vt[0] / np.linalg.norm(vt[0])
     start = near[np.argmin(np.linalg.norm(near - near.mean(axis=0), axis=1))]
-    h0 = np.array(_get(server.api + "/api/state")["handle"])
+    h0 = np.array(http_get(server.api + "/api/state")["handle"])
     page.mouse.move(float(start[0]), float(start[1]))
     page.mouse.down()
     for k in range(1, 16):
@@ -128,7 +115,7 @@ def test_dragging_the_gizmo_moves_the_handle(server, browser, artifacts) -> None
         page.mouse.move(float(p[0]), float(p[1]))
         page.wait_for_timeout(120)
     page.wait_for_timeout(500)
-    state = _get(server.api + "/api/state")
+    state = http_get(server.api + "/api/state")
     page.screenshot(path=str(artifacts / "e2e_drag_during.png"), timeout=90_000)
     page.mouse.up()
     h1 = np.array(state["handle"])

@@ -12,10 +12,8 @@ their positions with the framing the server computes for this canvas
 
 from __future__ import annotations
 
-import json
 import math
 import time
-import urllib.request
 from typing import Any
 
 import numpy as np
@@ -26,21 +24,9 @@ from app.framing import project
 from app.scene import LANE_Y, camera_for
 from app.viz_assets import FIXED, INTENT
 
+from ..helpers import http_get, http_send
+
 pytestmark = pytest.mark.browser
-
-
-def _get(url: str) -> Any:
-    with urllib.request.urlopen(url, timeout=10) as r:
-        return json.loads(r.read())
-
-
-def _send(url: str, method: str, body: Any = None) -> Any:
-    data = None if body is None else json.dumps(body).encode()
-    req = urllib.request.Request(
-        url, data=data, method=method, headers={"content-type": "application/json"}
-    )
-    with urllib.request.urlopen(req, timeout=10) as r:
-        return json.loads(r.read())
 
 
 def _open(browser: Any, url: str, width: int, height: int) -> Any:
@@ -97,7 +83,7 @@ def _check_arms_on_screen(page: Any, server: Any, png: str) -> dict[str, Any]:
     from PIL import Image
 
     canvas = _view_canvas(page)
-    state = _get(server.api + "/api/state")
+    state = http_get(server.api + "/api/state")
     robot = state["robot"]
     pos, look = camera_for(robot, math.radians(75.0), canvas["width"] / canvas["height"])
     img = np.asarray(Image.open(png).convert("RGB"))
@@ -137,20 +123,20 @@ def _input_for(page: Any, label: str) -> Any:
 
 
 def test_1366x768_after_a_04_m_move(server, browser, artifacts) -> None:  # type: ignore[no-untyped-def]
-    _send(server.api + "/api/reset", "POST")
+    http_send(server.api + "/api/reset", "POST")
     page = _open(browser, server.view, 1366, 768)
     _close_toast(page)
-    home = np.array(_get(server.api + "/api/state")["home"])
+    home = np.array(http_get(server.api + "/api/state")["home"])
     target = home + np.array([0.0, -0.4, 0.0])  # 0.4 m toward the left (fixed) arm
     for k in range(1, 21):  # a hand's move over ~1 s, not a jump
-        _send(
+        http_send(
             server.api + "/api/handle", "PUT", {"x_Hd": (home + (target - home) * k / 20).tolist()}
         )
         time.sleep(0.05)
     page.wait_for_timeout(6000)  # the arms follow; a few frames render
     shot = artifacts / "first_view_1366_moved.png"
     page.screenshot(path=str(shot), timeout=180_000)
-    state = _get(server.api + "/api/state")
+    state = http_get(server.api + "/api/state")
     moved = {
         n: float(np.linalg.norm(np.asarray(state["lanes"][n]["x"]) - home))
         for n in ("fixed", "intent")
@@ -193,12 +179,12 @@ def test_1366x768_after_a_04_m_move(server, browser, artifacts) -> None:  # type
         and b["y"] + b["height"] <= vh  # and on screen
     ]
     assert beside, "no message under the C_H field"
-    assert _get(server.api + "/api/params")["params"]["C_H"] >= 0  # nothing applied
+    assert http_get(server.api + "/api/params")["params"]["C_H"] >= 0  # nothing applied
     page.close()
 
 
 def test_1920x1080_frames_both_arms(server, browser, artifacts) -> None:  # type: ignore[no-untyped-def]
-    _send(server.api + "/api/reset", "POST")
+    http_send(server.api + "/api/reset", "POST")
     page = _open(browser, server.view, 1920, 1080)
     _close_toast(page)
     shot = artifacts / "first_view_1920.png"
