@@ -74,9 +74,10 @@ def soak(seconds: float, warmup: float = 10.0, physics: str = "process") -> dict
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=3600.0)
+    ap.add_argument("--warmup", type=float, default=10.0, help="[s] before the first RSS")
     ap.add_argument("--physics", choices=("process", "thread"), default="process")
     args = ap.parse_args()
-    res = soak(args.seconds, physics=args.physics)
+    res = soak(args.seconds, warmup=args.warmup, physics=args.physics)
     print(
         f"soak {res['seconds']:.0f} s: RSS {res['rss_start_mib']:.1f} → "
         f"{res['rss_end_mib']:.1f} MiB ({res['rss_growth_mib']:+.1f}); simulated/wall "
