@@ -35,13 +35,16 @@ from .limb import EFFORT_MAX_GAIN, LimbParams, SensorParams, limb_force, sensor_
 from .plants.base import Plant
 from .rbfnn import Estimator, RbfParams
 from .rest_policy import (
+    MOVING_REST,
     N_RP,
     N_STATE,
     R_FIXED,
     R_ROBUST,
     REST_POLICIES,
     RP_DEAD,
+    S_DAMP,
     AssistParams,
+    RestParams,
     RestPolicy,
     pack_rest_params,
     rest_step,
@@ -203,10 +206,16 @@ class LaneConfig:
     safety: SafetyParams = field(default_factory=SafetyParams)
     hold: HoldParams = field(default_factory=HoldParams)
     assist: AssistParams = field(default_factory=AssistParams)
+    rest_params: RestParams = field(default_factory=RestParams)  # other policies' own
 
     def __post_init__(self) -> None:
         if self.rest not in REST_POLICIES:
             raise ConfigError(f"one of {sorted(REST_POLICIES)}, got {self.rest!r}", key="rest")
+        if self.rest == "variable_admittance" and any(g != 0.0 for g in self.impedance.G_d):
+            raise ConfigError(
+                "variable admittance schedules the damping of a pure admittance: needs 0",
+                key="impedance.G_d",
+            )
         if self.impedance.n != self.limb.n:
             raise ConfigError(
                 f"impedance has {self.impedance.n} axes but the limb {self.limb.n}", key="impedance"
@@ -401,6 +410,7 @@ def lane_kernel(
             xd_task[:nh],
             scratch_S,
             scratch_r,
+            imp[3:5, :nh],
         )
     # -- impedance reference (19)-(27) on all task coordinates ----------------------------
     e = np.empty(nt)
@@ -419,7 +429,19 @@ def lane_kernel(
     z = np.empty(nt)
     xr_dot = np.empty(nt)
     xr_ddot = np.empty(nt)
-    impedance_reference(imp, dt, e, e_dot, xd_d, xdd_d, f_seen, f_l, z, xr_dot, xr_ddot)
+    gains = imp
+    if rest != R_FIXED:  # a policy may schedule the target damping (S_DAMP, rest_policy)
+        scaled = False
+        for i in range(nh):
+            if osc[S_DAMP, i] != 0.0:
+                scaled = True
+        if scaled:
+            gains = imp.copy()
+            for i in range(nh):
+                gains[4, i] *= 1.0 + osc[S_DAMP, i]
+                # Γ = K_d - Λ, eq. (20) with Λ unchanged (exact for G_d = 0: Λ = 0)
+                gains[1, i] = gains[4, i] * gains[2, i] - gains[0, i]
+    impedance_reference(gains, dt, e, e_dot, xd_d, xdd_d, f_seen, f_l, z, xr_dot, xr_ddot)
     # -- safety: the reference speed of the handle is bounded (SafetyParams.max_speed) ---
     vmax = cfg[C_VMAX]
     if vmax > 0.0:
@@ -572,7 +594,9 @@ class Lane:
         cfg[C_CTRL] = 1.0 if self.model_based else 0.0
         cfg[C_ALPHA] = self.estimator.alpha_signed
         cfg[C_DERIV] = self.estimator.derivative
-        cfg[C_RP0 : C_RP0 + N_RP] = pack_rest_params(est_params, config.assist, self.dt)
+        cfg[C_RP0 : C_RP0 + N_RP] = pack_rest_params(
+            est_params, config.assist, self.dt, config.rest_params
+        )
         if isinstance(ctrl, ModelBasedParams):
             cfg[C_KZ], cfg[C_LAM] = ctrl.K_z, ctrl.damping
             cfg[C_KQ], cfg[C_DQ] = ctrl.posture.K_q, ctrl.posture.D_q
@@ -710,7 +734,7 @@ class Lane:
         x, *_ = self.plant.kinematics()
         x0 = np.array(x, dtype=float)
         self.estimator.reset(x0)
-        if self.config.rest == "fixed":
+        if self.config.rest not in MOVING_REST:  # x_d = x(0)
             self.estimator.ref[:] = 0.0
             self.estimator.ref[0] = x0
             self.estimator.ref[3] = np.nan

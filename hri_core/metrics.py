@@ -31,6 +31,98 @@ def total_variation_rate(tau: np.ndarray, t: np.ndarray) -> float:
     return float(np.sum(np.abs(np.diff(tau, axis=0))) / (t[-1] - t[0]))
 
 
+TREMOR_BAND_HZ = (8.0, 12.0)  # physiological tremor (Elble & Deuschl, 2011)
+MIN_TREMOR = 1e-6  # [m or rad] band RMS of x_Hd below which a run has no tremor
+
+
+def band_rms(t: np.ndarray, y: np.ndarray, band: tuple[float, float]) -> float:
+    """RMS over time of the part of ``y: (T, n)`` in ``band: [Hz]``, summed over axes
+    (√Σ_axes mean y_band²), by Parseval on the FFT of the linearly detrended, Hann-windowed
+    signal (the window's power is divided out)."""
+    if y.shape[0] < 4:
+        return 0.0
+    dt = float(t[1] - t[0])
+    n = y.shape[0]
+    tt = np.arange(n)
+    win = np.hanning(n)
+    total = 0.0
+    for col in y.T:
+        c = col - np.polyval(np.polyfit(tt, col, 1), tt)
+        spec = np.fft.rfft(c * win)
+        freq = np.fft.rfftfreq(n, dt)
+        sel = (freq >= band[0]) & (freq <= band[1])
+        # one-sided Parseval: mean power = 2 Σ|Y_k|² / (N Σw²) (k not DC/Nyquist)
+        total += 2.0 * float(np.sum(np.abs(spec[sel]) ** 2)) / (n * float(np.sum(win * win)))
+    return float(np.sqrt(total))
+
+
+def tremor_transmission(
+    t: np.ndarray, x: np.ndarray, x_Hd: np.ndarray, band: tuple[float, float] = TREMOR_BAND_HZ
+) -> float | None:
+    """**Steadiness** [-]: the handle's motion in the tremor band per unit of the human's
+    tremor, T = RMS_band(x) / RMS_band(x_Hd) (:func:`band_rms`, band 8-12 Hz). For a
+    linear admittance M_d ẍ + C_d ẋ = f driven by the limb (9), f = G_H (x_Hd - x) - C_H ẋ,
+    and a tremor at one frequency ω, T = |G_H / (G_H - M_d ω² + j(C_d + C_H) ω)|: lower is
+    steadier. None when x_Hd has no tremor (band RMS below :data:`MIN_TREMOR`)."""
+    ref = band_rms(t, x_Hd, band)
+    if ref < MIN_TREMOR:
+        return None
+    return band_rms(t, x, band) / ref
+
+
+def target_precision(
+    t: np.ndarray, x: np.ndarray, targets: list[tuple[float, tuple[float, ...]]]
+) -> tuple[list[float], list[float]]:
+    """**Precision** at each target hold [m or rad]: target i (shown at s_i) is held until
+    the next one is shown (or the run ends).
+
+    - overshoot_i = max(0, max_t (x(t) - g_i)·d_i) over the hold, with d_i the unit
+      direction from x(s_i) to g_i: how far the handle ran past the target;
+    - settling error_i = mean ‖x - g_i‖ over the last 10 % of the hold (at least 0.1 s):
+      where it came to rest.
+
+    The usual step-response measures (e.g. Ogata, *Modern Control Engineering*, 5th ed.,
+    Sec. 5-3) on the handle's path."""
+    over: list[float] = []
+    settle: list[float] = []
+    for i, (s, g) in enumerate(targets):
+        end = targets[i + 1][0] if i + 1 < len(targets) else float(t[-1]) + 1e-12
+        win = (t >= s) & (t < end)
+        if not win.any():
+            continue
+        xi = x[win]
+        goal = np.asarray(g, float)
+        d = goal - xi[0]
+        dist = float(np.linalg.norm(d))
+        over.append(float(max(0.0, ((xi - goal) @ (d / dist)).max())) if dist > 0 else 0.0)
+        tail = t[win] >= max(t[win][-1] - 0.1 * (t[win][-1] - s), t[win][-1] - 0.1)
+        tail |= t[win] >= t[win][-1] - 0.1
+        settle.append(float(np.linalg.norm(xi[tail] - goal, axis=1).mean()))
+    return over, settle
+
+
+def jerk_metrics(t: np.ndarray, xd: np.ndarray, xdd: np.ndarray) -> tuple[float, float | None]:
+    """**Smoothness** of the handle's motion: (RMS jerk [m/s³ or rad/s³], log dimensionless
+    jerk [-]). Jerk j = d ẍ/dt by finite differences of the recorded ẍ. The log
+    dimensionless jerk (Balasubramanian, Melendez-Calderon & Burdet, IEEE TBME 59(8), 2012;
+    velocity form of Balasubramanian et al., J NeuroEng Rehabil 12:112, 2015) is
+    LDLJ = -ln( (T³ / v_peak²) ∫ ‖j‖² dt ), T the run's duration and v_peak the peak speed:
+    higher (less negative) is smoother; None when the handle never moved."""
+    ok = np.isfinite(xdd).all(axis=1)
+    if ok.sum() < 3:
+        return 0.0, None
+    tt, a = t[ok], xdd[ok]
+    j = np.diff(a, axis=0) / np.diff(tt)[:, None]
+    j2 = np.sum(j * j, axis=1)
+    dur = float(tt[-1] - tt[0])
+    rms = float(np.sqrt(j2.mean()))
+    v_peak = float(np.linalg.norm(xd, axis=1).max()) if xd.size else 0.0
+    integral = float(np.sum(j2 * np.diff(tt)))
+    if v_peak <= 0.0 or integral <= 0.0:
+        return rms, None
+    return rms, float(-np.log(dur**3 / v_peak**2 * integral))
+
+
 def _limit_metrics(tel: LaneTelemetry, tau: np.ndarray, dtau: np.ndarray) -> dict[str, Any]:
     """How close the lane came to the plant's limits (fractions of each limit, max over
     joints and time; <= 1 means within)."""
@@ -73,6 +165,8 @@ def lane_metrics(
     times = [time_to_target(tt, x, s, np.asarray(g), tol) for s, g in targets]
     tau = tel["tau"][ok]
     dtau = np.abs(np.diff(tau, axis=0)) if tau.shape[0] > 1 else np.zeros((1, tau.shape[1]))
+    overshoots, settling = target_precision(tt, x, targets)
+    rms_jerk, ldlj = jerk_metrics(tt, xd, tel["xdd"][ok])
     return {
         "peak_abs_force": float(fnorm.max()) if fnorm.size else 0.0,
         "rms_force": _rms(f),
@@ -87,6 +181,14 @@ def lane_metrics(
         "max_tau_step": float(dtau.max()),
         "tau_total_variation_per_s": total_variation_rate(tau, tt) if tt.size > 1 else 0.0,
         **_limit_metrics(tel, tau, dtau),
+        # the other side of the trade-off (issue #15)
+        "tremor_transmission": tremor_transmission(tt, x, x_Hd) if tt.size > 3 else None,
+        "overshoot": max(overshoots) if overshoots else None,
+        "settling_error": max(settling) if settling else None,
+        "overshoots": overshoots,
+        "settling_errors": settling,
+        "rms_jerk": rms_jerk,
+        "log_dimensionless_jerk": ldlj,
         "theta_final": [float(v) for v in tel["theta"][-1]] if ok.any() else None,
         "flags": tel.flag_counts(),
         "sim_warnings": int(tel["sim_warnings"][-1]) if t.size else 0,

@@ -10,6 +10,11 @@
   workspace margin bound x_d, adaptation stops while it presses on them (anti-windup),
   an oscillation guard lowers β toward 0 (the fixed lane) when the handle oscillates
   above the voluntary band, and the force it acts on is low-passed.
+- ``variable_admittance``: a baseline without estimator (Duchaine & Gosselin, WHC 2007;
+  Lecours, St-Onge & Gosselin, ICRA 2012): x_d stays at x(0), as in ``fixed``, and the
+  target damping C of (7) is scheduled on the measured motion, lowered while the human
+  accelerates and raised while they decelerate (:func:`va_damping`). It needs G_d = 0
+  (a pure admittance, the only form those papers use).
 
 :func:`rest_step` is the whole policy for one step. It is given what a robot measures (the
 force f, the handle position x and velocity ẋ), its own parameters and its own state,
@@ -18,9 +23,10 @@ never the human's parameters or x_Hd.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -31,18 +37,26 @@ from .rbfnn import RbfParams, estimator_step
 from .safety import FLAG_DEAD_ZONE
 
 # The code of each policy, as the lane kernel knows it.
-REST_POLICIES = {"fixed": 0, "intent": 1, "intent_robust": 2}
-RestPolicy = Literal["fixed", "intent", "intent_robust"]
-R_FIXED, R_INTENT, R_ROBUST = (REST_POLICIES[k] for k in ("fixed", "intent", "intent_robust"))
+REST_POLICIES = {"fixed": 0, "intent": 1, "intent_robust": 2, "variable_admittance": 3}
+RestPolicy = Literal["fixed", "intent", "intent_robust", "variable_admittance"]
+R_FIXED, R_INTENT, R_ROBUST, R_VA = (
+    REST_POLICIES[k] for k in ("fixed", "intent", "intent_robust", "variable_admittance")
+)
+# the policies whose rest point x_d moves (from the RBF network); the others keep x(0)
+MOVING_REST = frozenset({"intent", "intent_robust"})
 
 # Indices into the policy's packed parameters (pack_rest_params).
 RP_DT, RP_DEAD, RP_DERIV, RP_OMEGA, RP_NORMB, RP_LEASH, RP_WSM, RP_FLP = range(8)
 RP_OSC_ON, RP_OSC_HP, RP_OSC_T, RP_OSC_DOWN, RP_OSC_UP, RP_OSC_VF, RP_BRAKE = range(8, 15)
 RP_GAIN, RP_TARE_N = 15, 16
-N_RP = 17
+RP_VA_ACC, RP_VA_DEC, RP_VA_LO, RP_VA_HI, RP_VA_K, RP_VA_RATE = range(17, 23)
+N_RP = 23
 # Rows of the policy's state array ``state`` (N_STATE, nh).
 S_HP1, S_HP2, S_VPREV, S_PBAND, S_PALL, S_FLP, S_TARE, S_TARE_N = range(8)
-N_STATE = 8
+# S_DAMP: the target damping this step over the nominal C_d, minus 1 (0: unchanged); the
+# lane kernel applies it to (7) for every policy. S_VA_A: the filtered acceleration.
+S_DAMP, S_VA_A = 8, 9
+N_STATE = 10
 
 
 @dataclass(frozen=True)
@@ -101,11 +115,99 @@ class AssistParams:
             )
 
 
-def pack_rest_params(est: RbfParams, assist: AssistParams, dt: float) -> np.ndarray:
+@dataclass(frozen=True)
+class VariableAdmittanceParams:
+    """The variable-admittance baseline's own parameters (rest policy
+    ``variable_admittance``; :func:`va_damping`).
+
+    - ``accel_gain: [N·s³/m or N·m·s³/rad]`` α_a, damping removed per unit of
+      acceleration along the motion while the human speeds up;
+    - ``decel_gain: [N·s³/m or N·m·s³/rad]`` α_d, damping added per unit of
+      deceleration while they slow down (or brake to a hold);
+    - ``min_ratio, max_ratio: [-]`` the damping stays within [min, max] × the nominal C_d
+      of the target impedance (the papers bound it likewise: c_min > 0 keeps the
+      admittance passive, c_max limits the effort of a stop);
+    - ``accel_cutoff_hz: [Hz]`` the acceleration is the measured ẋ differentiated and
+      first-order low-passed at this cutoff (the robot measures x and ẋ, not ẍ);
+    - ``damping_rate: [1/s]`` C/C_d changes by at most this much per second (ours: a
+      damping step is a torque step, and the schedule closes a positive loop, lower
+      damping, more acceleration, lower damping, that the bounds alone would let switch).
+
+    With both gains 0 the lane is the fixed-rest lane at C_d exactly.
+    """
+
+    accel_gain: float = 0.0
+    decel_gain: float = 0.0
+    min_ratio: float = 0.1
+    max_ratio: float = 3.0
+    accel_cutoff_hz: float = 5.0
+    damping_rate: float = 5.0
+
+    def __post_init__(self) -> None:
+        k = "rest_params.variable_admittance."
+        for name in ("accel_gain", "decel_gain"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and math.isfinite(v) and v >= 0):
+                raise ConfigError(f"must be finite and >= 0, got {v!r}", key=k + name)
+        lo, hi = self.min_ratio, self.max_ratio
+        if not (math.isfinite(lo) and 0 < lo <= 1):
+            raise ConfigError(f"must be in (0, 1], got {lo!r}", key=k + "min_ratio")
+        if not (math.isfinite(hi) and hi >= 1):
+            raise ConfigError(f"must be finite and >= 1, got {hi!r}", key=k + "max_ratio")
+        r = self.damping_rate
+        if not (math.isfinite(r) and r > 0):
+            raise ConfigError(f"must be finite and > 0 [1/s], got {r!r}", key=k + "damping_rate")
+        fc = self.accel_cutoff_hz
+        if not (math.isfinite(fc) and fc > 0):
+            raise ConfigError(f"must be finite and > 0 [Hz], got {fc!r}", key=k + "accel_cutoff_hz")
+
+
+@dataclass(frozen=True)
+class RestParams:
+    """The parameters of the rest policies that have a table of their own in a scenario's
+    ``[rest_params]`` (``[rest_params.variable_admittance]``). A new policy adds its
+    dataclass as one field here (docs/design.md, "Adding a rest policy")."""
+
+    variable_admittance: VariableAdmittanceParams = VariableAdmittanceParams()
+
+    @staticmethod
+    def from_tables(tables: dict[str, dict[str, Any]]) -> RestParams:
+        """From the scenario's ``[rest_params]`` tables; an unknown table or key is a
+        :class:`ConfigError` naming it."""
+        fields = {f.name: f for f in dataclasses.fields(RestParams)}
+        given: dict[str, Any] = {}
+        for name, table in tables.items():
+            if name not in fields:
+                raise ConfigError(
+                    f"no rest policy has parameters {name!r}; known: {', '.join(fields)}",
+                    key=f"rest_params.{name}",
+                )
+            cls = type(getattr(RestParams(), name))
+            known = {f.name for f in dataclasses.fields(cls)}
+            for key in table:
+                if key not in known:
+                    raise ConfigError(
+                        f"unknown key; known: {', '.join(sorted(known))}",
+                        key=f"rest_params.{name}.{key}",
+                    )
+            given[name] = cls(**table)
+        return RestParams(**given)
+
+
+def pack_rest_params(
+    est: RbfParams, assist: AssistParams, dt: float, rest: RestParams | None = None
+) -> np.ndarray:
     """The policy's parameters as the kernel reads them (RP_* indices)."""
     from .rbfnn import DERIVATIVES
 
+    va = (rest or RestParams()).variable_admittance
     p = np.zeros(N_RP)
+    p[RP_VA_ACC] = va.accel_gain
+    p[RP_VA_DEC] = va.decel_gain
+    p[RP_VA_LO] = va.min_ratio
+    p[RP_VA_HI] = va.max_ratio
+    p[RP_VA_K] = SensorParams(cutoff_hz=va.accel_cutoff_hz).filter_coefficient(dt)
+    p[RP_VA_RATE] = va.damping_rate
     p[RP_DT] = dt
     p[RP_DEAD] = est.dead_zone
     p[RP_DERIV] = DERIVATIVES[est.derivative]
@@ -124,6 +226,27 @@ def pack_rest_params(est: RbfParams, assist: AssistParams, dt: float) -> np.ndar
     p[RP_GAIN] = assist.gain_ratio
     p[RP_TARE_N] = round(assist.tare_s / dt)
     return p
+
+
+@kernel
+def va_damping(
+    c0: float, accel_gain: float, decel_gain: float, lo: float, hi: float, v: float, a: float
+) -> float:
+    """The variable-admittance damping schedule [N·s/m or N·m·s/rad], from the nominal
+    damping ``c0``, the handle's velocity ``v`` and acceleration ``a``.
+
+    With s = a·sgn(v) (> 0: the speed grows, < 0: it falls),
+    c = c0 - α_a s while accelerating (s > 0) and c = c0 - α_d s = c0 + α_d |s| while
+    decelerating, then c is clipped to [lo·c0, hi·c0]. This is the acceleration-driven
+    schedule of Lecours, St-Onge & Gosselin (ICRA 2012), who lower the damping when the
+    operator accelerates (intent to move) and raise it when they decelerate (intent to
+    stop), after Duchaine & Gosselin (WHC 2007), who schedule it on the derivative of the
+    force, the same sign in a damper-dominated admittance. Written from the papers'
+    description; its gains and bounds are ours (VariableAdmittanceParams). At rest or
+    in a steady hold (a = 0) c = c0; with α_a = α_d = 0, c = c0 always."""
+    s = a if v > 0.0 else (-a if v < 0.0 else 0.0)
+    c = c0 - (accel_gain if s > 0.0 else decel_gain) * s
+    return min(max(c, lo * c0), hi * c0)
 
 
 @kernel
@@ -146,11 +269,34 @@ def rest_step(
     xd: np.ndarray,  # (nh,) handle velocity
     S: np.ndarray,  # (p,) scratch
     r: np.ndarray,  # (3,) scratch
+    imp: np.ndarray,  # (2, nh) the policy's own target impedance (7): rows M_d, C_d
 ) -> int:
-    """One step of a rest policy that uses the estimator; returns flag bits."""
+    """One step of a rest policy other than ``fixed``; returns flag bits."""
     nh = x.shape[0]
     dt = rp[RP_DT]
     flags = 0
+    if rest == R_VA:  # x_d stays; the damping follows the motion (va_damping)
+        for i in range(nh):
+            # ẍ: the measured ẋ differentiated, low-passed (the first step: 0)
+            a_raw = (xd[i] - state[S_VPREV, i]) / dt if state[S_TARE_N, i] > 0.0 else 0.0
+            state[S_VPREV, i] = xd[i]
+            state[S_TARE_N, i] = 1.0  # a previous velocity is known
+            state[S_VA_A, i] += rp[RP_VA_K] * (a_raw - state[S_VA_A, i])
+            c = va_damping(
+                imp[1, i],
+                rp[RP_VA_ACC],
+                rp[RP_VA_DEC],
+                rp[RP_VA_LO],
+                rp[RP_VA_HI],
+                xd[i],
+                state[S_VA_A, i],
+            )
+            # slew limit: C/C_d changes by at most damping_rate per second (a damping
+            # step is a torque step through (21); VariableAdmittanceParams)
+            step = rp[RP_VA_RATE] * dt
+            ratio = c / imp[1, i] - 1.0
+            state[S_DAMP, i] += min(max(ratio - state[S_DAMP, i], -step), step)
+        return flags
     robust = rest == R_ROBUST
     has_box = box.shape[1] == nh
     leash = rp[RP_LEASH]

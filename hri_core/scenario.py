@@ -36,7 +36,7 @@ from .intention import (
 from .lane import HoldParams, LaneConfig
 from .limb import GainSchedule, LimbParams, SensorParams
 from .rbfnn import RbfParams
-from .rest_policy import AssistParams
+from .rest_policy import REST_POLICIES, AssistParams, RestParams
 from .safety import SafetyParams
 from .schedules import Schedule
 
@@ -156,11 +156,18 @@ class AssistSection(_Strict):
 
 
 class LaneSection(_Strict):
-    rest: Literal["fixed", "intent", "intent_robust"]
+    rest: str  # a name of rest_policy.REST_POLICIES
     description: str = ""
     # dotted overrides for this lane only (impedance, controller, estimator, assist,
-    # safety, hold); the human, the plant and the timing are shared by every lane
+    # rest_params, safety, hold); the human, the plant and the timing are shared by every lane
     set: dict[str, Any] = {}
+
+    @field_validator("rest")
+    @classmethod
+    def _rest(cls, v: str) -> str:
+        if v not in REST_POLICIES:
+            raise ValueError(f"one of {', '.join(REST_POLICIES)}, got {v!r}")
+        return v
 
 
 DEFAULT_LANES = {"fixed": LaneSection(rest="fixed"), "intent": LaneSection(rest="intent")}
@@ -270,6 +277,9 @@ class ScenarioFile(_Strict):
     safety: SafetySection = SafetySection()
     hold: HoldSection = HoldSection()
     assist: AssistSection = AssistSection()
+    # the other rest policies' own tables, checked by their dataclasses
+    # (rest_policy.RestParams): [rest_params.variable_admittance] ...
+    rest_params: dict[str, dict[str, FiniteFloat]] = {}
     lanes: dict[str, LaneSection] = DEFAULT_LANES
     metrics: MetricsSection = MetricsSection()
     notes: dict[str, str] = {}  # provenance of values: "paper" / "ours: why"
@@ -649,6 +659,7 @@ class Scenario:
             safety=safety,
             hold=hold,
             assist=AssistParams(**a.model_dump()),
+            rest_params=RestParams.from_tables(s.rest_params),
         )
 
     def intention(self, x0: tuple[float, ...]) -> IntentionSource:
@@ -724,6 +735,8 @@ class Scenario:
     def targets(self, x0: tuple[float, ...]) -> list[tuple[float, tuple[float, ...]]]:
         """(start time [s], target) of every reach, for the time-to-target metric."""
         src = self.intention(x0)
+        while isinstance(src, Tremor):  # the tremor rides on the reaches
+            src = src.base
         if isinstance(src, MinJerkSequence):
             return [(r.start, r.target) for r in src.reaches]
         return []

@@ -93,13 +93,15 @@ class RunResult:
 
     def summary(self) -> dict[str, Any]:
         """The ``summary.json`` document (schema in issue #2; SI units)."""
-        from .metrics import lane_metrics
+        from .metrics import lane_metrics, stability
 
         lanes = {
             name: lane_metrics(tel, self.targets, self.target_tolerance)
             for name, tel in self.lanes.items()
         }
         fixed = lanes.get("fixed")
+        for name, m in lanes.items():  # chatter/divergence verdict, against the fixed lane
+            m["stability"] = stability(m, fixed if name != "fixed" else None)
         ratios: dict[str, float | None] = {}
         if fixed:  # every other lane against the fixed-rest baseline
             for name, m in lanes.items():

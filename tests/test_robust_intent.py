@@ -66,7 +66,7 @@ def test_rest_point_is_a_function_of_the_measurements_only() -> None:
         rest_step(
             REST_POLICIES["intent_robust"], rp, alpha, np.empty((2, 0)), est.W, est.centers,
             est.inv_width2, est.inv_scale, est.offset, est.ref, est.assist_mass, state, aw,
-            f, x, xd, S, r,
+            f, x, xd, S, r, lane.imp[3:5, :1],
         )  # fmt: skip
         x_d[k] = est.ref[0, 0]
     np.testing.assert_array_equal(x_d, rows[:, sl["x_d"]][:, 0])
