@@ -32,19 +32,20 @@ def total_variation_rate(tau: np.ndarray, t: np.ndarray) -> float:
 
 
 TREMOR_BAND_HZ = (8.0, 12.0)  # physiological tremor (Elble & Deuschl, 2011)
-MIN_TREMOR = 1e-6  # [m or rad] band RMS of x_Hd below which a run has no tremor
+MIN_TREMOR = 1e-4  # [m or rad] band RMS of x_Hd below which a run has no tremor (a 2 s
+# minimum-jerk reach of 0.6 rad has ~2e-6 rad RMS in the band)
 
 
 def band_rms(t: np.ndarray, y: np.ndarray, band: tuple[float, float]) -> float:
     """RMS over time of the part of ``y: (T, n)`` in ``band: [Hz]``, summed over axes
     (√Σ_axes mean y_band²), by Parseval on the FFT of the linearly detrended, Hann-windowed
-    signal (the window's power is divided out)."""
+    signal (the window's power is divided out; its side lobes, -58 dB, keep the reaches out of the band)."""
     if y.shape[0] < 4:
         return 0.0
     dt = float(t[1] - t[0])
     n = y.shape[0]
     tt = np.arange(n)
-    win = np.hanning(n)
+    win = np.blackman(n)
     total = 0.0
     for col in y.T:
         c = col - np.polyval(np.polyfit(tt, col, 1), tt)

@@ -141,7 +141,7 @@ class VariableAdmittanceParams:
     min_ratio: float = 0.1
     max_ratio: float = 3.0
     accel_cutoff_hz: float = 5.0
-    damping_rate: float = 5.0
+    damping_rate: float = 2.0
 
     def __post_init__(self) -> None:
         k = "rest_params.variable_admittance."
