@@ -38,8 +38,9 @@ MIN_TREMOR = 1e-4  # [m or rad] band RMS of x_Hd below which a run has no tremor
 
 def band_rms(t: np.ndarray, y: np.ndarray, band: tuple[float, float]) -> float:
     """RMS over time of the part of ``y: (T, n)`` in ``band: [Hz]``, summed over axes
-    (√Σ_axes mean y_band²), by Parseval on the FFT of the linearly detrended, Hann-windowed
-    signal (the window's power is divided out; its side lobes, -58 dB, keep the reaches out of the band)."""
+    (√Σ_axes mean y_band²), by Parseval on the FFT of the linearly detrended,
+    Blackman-windowed signal (the window's power is divided out; its side lobes, -58 dB,
+    keep the reaches out of the band)."""
     if y.shape[0] < 4:
         return 0.0
     dt = float(t[1] - t[0])
