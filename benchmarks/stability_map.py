@@ -38,7 +38,7 @@ def cell(args: tuple[str, float, float]) -> dict[str, Any]:
     name, _, n = ROBOTS[robot]
     vec = lambda v: "[" + ", ".join([repr(float(v))] * n) + "]"  # noqa: E731
     sc = load_scenario(name, [f"limb.G_H={vec(G)}", f"limb.C_H={vec(C)}"])
-    lanes = run_scenario(sc).summary()["lanes"]
+    lanes = run_scenario(sc, lanes=["fixed", *LANES]).summary()["lanes"]
     fixed = lanes["fixed"]
     out: dict[str, Any] = {"robot": robot, "G_H": G, "C_H": C}
     for lane in LANES:

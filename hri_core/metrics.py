@@ -103,6 +103,13 @@ def target_precision(
     return over, settle
 
 
+def precision_error(overshoots: list[float], settling: list[float]) -> float | None:
+    """One precision figure [m or rad]: max over the targets of overshoot_i + settling
+    error_i (:func:`target_precision`); None without targets."""
+    both = [o + s for o, s in zip(overshoots, settling, strict=True)]
+    return max(both) if both else None
+
+
 def jerk_metrics(t: np.ndarray, xd: np.ndarray, xdd: np.ndarray) -> tuple[float, float | None]:
     """**Smoothness** of the handle's motion: (RMS jerk [m/s³ or rad/s³], log dimensionless
     jerk [-]). Jerk j = d ẍ/dt by finite differences of the recorded ẍ. The log
@@ -189,6 +196,7 @@ def lane_metrics(
         "settling_error": max(settling) if settling else None,
         "overshoots": overshoots,
         "settling_errors": settling,
+        "precision_error": precision_error(overshoots, settling),
         "rms_jerk": rms_jerk,
         "log_dimensionless_jerk": ldlj,
         "theta_final": [float(v) for v in tel["theta"][-1]] if ok.any() else None,

@@ -29,8 +29,15 @@ def test_scenario_smoke(path, tmp_path) -> None:  # type: ignore[no-untyped-def]
     assert main(["run", str(path), "--duration", "0.4", "--out", str(out), "--quiet"]) == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["scenario"] == path.stem
-    # every shipped scenario runs the paper's two lanes and the robust policy (issue #11)
-    assert list(summary["lanes"]) == ["fixed", "intent", "intent_robust"]
+    # every shipped scenario runs the paper's two lanes, the robust policy (issue #11)
+    # and the baselines (issue #15)
+    assert list(summary["lanes"]) == [
+        "fixed",
+        "intent",
+        "intent_robust",
+        "fixed_low",
+        "variable_admittance",
+    ]
     assert set(summary["ratios"]) >= {
         "peak_abs_force_intent_over_fixed",
         "peak_abs_force_intent_robust_over_fixed",

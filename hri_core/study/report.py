@@ -29,6 +29,11 @@ SUMMARY_METRICS = (
     ("estimation_rmse", "estimation RMSE"),
     ("impedance_error_rms", "impedance error RMS"),
     ("tau_total_variation_per_s", "Σ|Δτ| per s"),
+    ("tremor_transmission", "tremor transmission (steadiness)"),
+    ("overshoot", "overshoot"),
+    ("settling_error", "settling error"),
+    ("precision_error", "precision error"),
+    ("rms_jerk", "RMS jerk"),
 )
 PERCENTILES = (5, 25, 50, 75, 95)
 
