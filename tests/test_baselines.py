@@ -3,7 +3,11 @@
 
 from __future__ import annotations
 
+import importlib.util
 import math
+import runpy
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -14,6 +18,12 @@ from hri_core.metrics import jerk_metrics, target_precision, tremor_transmission
 from hri_core.rest_policy import RestParams, VariableAdmittanceParams, va_damping
 from hri_core.run import run_scenario
 from hri_core.scenario import load_scenario
+from hri_core.study.engines import InlineEngine
+from hri_core.study.results import read_table
+from hri_core.study.runner import run_study
+from hri_core.study.spec import load_study
+
+REPO = Path(__file__).resolve().parent.parent
 
 VA = "rest_params.variable_admittance"
 
@@ -153,3 +163,42 @@ def test_reproduces_the_issues_table_within_ten_percent(C_d: float) -> None:
     fixed, intent = ISSUE_TABLE[C_d]
     assert s["fixed"]["peak_abs_force"] == pytest.approx(fixed, rel=0.10)
     assert s["intent"]["peak_abs_force"] == pytest.approx(intent, rel=0.10)
+
+
+# -- the Pareto studies: CI smoke and the chart's point builder ------------------------------
+def test_ci_pareto_study_tables_the_trade_off(tmp_path: Path) -> None:
+    """The small variant of the Pareto studies runs, its table has the trade-off columns
+    for every lane, and benchmarks/pareto.py turns it into one point per lane and setting."""
+    study = load_study(REPO / "studies" / "ci_pareto.toml")
+    res = run_study(study, tmp_path / "ci", InlineEngine())
+    assert res.errors == 0
+    rows = read_table(tmp_path / "ci").to_pylist()
+    assert {r["lane"] for r in rows} == {"fixed", "variable_admittance", "intent_robust"}
+    for r in rows:
+        assert isinstance(r["tremor_transmission"], float)
+        assert isinstance(r["precision_error"], float)
+        assert isinstance(r["stable"], bool)
+    html = (tmp_path / "ci" / "report.html").read_text()
+    assert "tremor transmission (steadiness)" in html
+    pareto = _load_benchmark("pareto")
+    points = pareto.settings(tmp_path / "ci", ("variable_admittance", "intent_robust"))
+    assert len(points) == 4  # 2 lanes x 2 damping values, medians over the 2 subjects
+    assert all(p["runs"] == 2 and p["steadiness"] is not None for p in points)
+
+
+def test_custom_rest_policy_example_runs_through_the_public_api() -> None:
+    """examples/02_custom_rest_policy.py: the drifting rest point takes less of the
+    human's work than the fixed rest point it replaces."""
+    ex = runpy.run_path(str(REPO / "examples" / "02_custom_rest_policy.py"))
+    drift = ex["run_drift"]("paper_time_varying", ex["DriftParams"](tau=0.5), 4.0)
+    sc = load_scenario("paper_time_varying", ["duration=4.0"])
+    fixed = run_scenario(sc, lanes=["fixed"]).summary()["lanes"]["fixed"]
+    assert drift["human_work"] < 0.9 * fixed["human_work"]
+
+
+def _load_benchmark(name: str) -> Any:
+    spec = importlib.util.spec_from_file_location(name, REPO / "benchmarks" / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
