@@ -245,16 +245,35 @@ class StateOut(BaseModel):
     units: dict[str, str]
     autoplay: str | None
     recording: str | None
+    slots: dict[str, dict[str, str]] = Field(
+        default_factory=dict,
+        description="the lane each arm runs: 'fixed' (left) and 'intent' (right) are slot "
+        "names; each gives the lane's name, rest policy and description",
+    )
     lanes: dict[str, dict[str, Any]] = Field(
-        description="'fixed' and 'intent': one list per telemetry field (t, x_Hd, x, xd, "
-        "x_hat, f, u, tau, q, qd, theta, flags, ...) plus flag_names; empty before the "
-        "first tick"
+        description="the slots 'fixed' (left arm) and 'intent' (right arm): one list per "
+        "telemetry field (t, x_Hd, x, xd, x_hat, f, u, tau, q, qd, theta, flags, ...) plus "
+        "flag_names; empty before the first tick"
     )
     metrics: dict[str, dict[str, float | None]] = Field(
         description="per lane, over the telemetry window: peak_abs_force, rms_force, "
         "human_work, estimation_rmse, tracking_rmse"
     )
     message: str = ""
+
+
+class LaneOut(BaseModel):
+    name: str = Field(description="the lane's name in the base scenario's [lanes]")
+    rest: str = Field(description="its rest policy (fixed, intent, intent_robust, ...)")
+    description: str = ""
+
+
+class LanesOut(BaseModel):
+    slots: dict[str, LaneOut] = Field(
+        description="what each arm runs: 'fixed' is the left arm's slot, 'intent' the "
+        "right's (PUT /api/params with left_lane / right_lane to change them)"
+    )
+    available: list[LaneOut] = Field(description="every lane of the robot's base scenario")
 
 
 class InfoOut(BaseModel):
@@ -522,6 +541,15 @@ def create_api(
         nothing changes then."""
         session.update_params(update)  # ConfigError -> 422 (handler above)
         return _params_out()
+
+    @app.get("/api/lanes", tags=["params"], response_model=LanesOut)
+    def lanes() -> dict[str, Any]:
+        """The lanes the two arms can run, and what each arm runs now."""
+        with session.lock:
+            return {
+                "slots": {k: v.as_dict() for k, v in session.slots.items()},
+                "available": [v.as_dict() for v in session.lane_catalogue.values()],
+            }
 
     # ------------------------------------------------------------------ control
     @app.put(

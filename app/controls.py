@@ -25,7 +25,7 @@ import viser
 from hri_core.errors import ConfigError
 
 from .display import fmt
-from .panels import WINDOW_S, LaneHistory, step_for
+from .panels import WINDOW_S, LaneHistory, lane_text, step_for
 from .viz_assets import HEX
 
 MESSAGE_TTL_S = 20.0  # [s] an informational message stays this long
@@ -43,7 +43,15 @@ PARAM_FIELDS: tuple[tuple[str, str, str, str, str], ...] = (
     ("dead_zone", "dead zone |f|", "adaptation pauses below this force (Remark 5)", "N",
      "N·m"),
 )  # fmt: skip
-NUMERIC = tuple(f[0] for f in PARAM_FIELDS)
+# the human's structural values, in the (collapsed) lanes & human folder
+HUMAN_FIELDS: tuple[tuple[str, str, str, str, str], ...] = (
+    ("M_H", "M_H (hand)", "the hand's mass, carried by the arm (restarts both arms)", "kg",
+     "kg·m²"),
+    ("delay", "delay (human)", "reflex delay of the human's response, 0-0.15 (restarts both "
+     "arms)", "s", "s"),
+)  # fmt: skip
+NUMERIC = tuple(f[0] for f in (*PARAM_FIELDS, *HUMAN_FIELDS))
+SLOT_KEYS = {"fixed": "left_lane", "intent": "right_lane"}  # arm slot -> LiveParams field
 
 
 def _dot(color: str, hollow: bool = False) -> str:
@@ -66,6 +74,21 @@ def visual_key(robot: str) -> str:
         f"handle goal &nbsp; {_dot(HEX['estimate'])} estimate x̂_Hd<br>"
         f"<span style='color:{HEX['human']}'>┄</span> one handle → both arms' x_Hd &nbsp; "
         f"spring/arrow: force 0 {ramp} {full}</small>"
+    )
+
+
+def trade_off_text(slots: Any) -> str:
+    """The trade-off between the two lanes shown, in a few words (``slots``: the
+    session's LaneSlot per arm)."""
+    parts = []
+    for slot, side in (("fixed", "Left"), ("intent", "Right")):
+        title, _sub, _blurb, trade = lane_text(slots[slot])
+        parts.append(f"**{side}: {title}**: {trade}.")
+    return (
+        "<small>"
+        + " ".join(parts)
+        + " Less damping or more assistance saves effort, at a price in steadiness "
+        "(tremor passed on) and precision (overshoot).</small>"
     )
 
 
@@ -155,6 +178,27 @@ class ControlPanel:
             self.btn_revert = gui.add_button("Revert to running values", color="gray")
             self.units_md = gui.add_markdown("")
 
+        # Collapsed by default: expanded, it would push Apply below a 1366×768 window.
+        with gui.add_folder("Arms' lanes & the human", expand_by_default=False):
+            names = tuple(session.lane_catalogue) or ("fixed",)
+            self.lane_dd: dict[str, Any] = {}
+            for slot, label, hint in (
+                ("fixed", "Left arm", "the lane the left-hand arm runs"),
+                ("intent", "Right arm", "the lane the right-hand arm runs"),
+            ):
+                self.lane_dd[slot] = gui.add_dropdown(
+                    label, names, initial_value=session.slots[slot].name, hint=hint
+                )
+                self.field_msg[SLOT_KEYS[slot]] = gui.add_markdown("", visible=False)
+            self.trade_md = gui.add_markdown(trade_off_text(session.slots))
+            for key, label, hint, _u1, _u2 in HUMAN_FIELDS:
+                val = float(getattr(p, key))
+                h = gui.add_number(label, val, step=step_for(val), hint=hint)
+                h.precision = 6
+                self.inputs[key] = h
+                self.field_msg[key] = gui.add_markdown("", visible=False)
+            self.btn_apply_human = gui.add_button("Apply hand mass and delay", color="gray")
+
         with gui.add_folder("Autoplay a scenario", expand_by_default=True):
             names = list(session.scenario_names())
             self.descriptions = scenario_descriptions(Path(session.scenario_dir), names)
@@ -188,6 +232,9 @@ class ControlPanel:
         self.btn_rec_stop.on_click(lambda e: self._guard(lambda: self._stop_record(e.client)))
         self.btn_dl.on_click(lambda e: self._guard(lambda: self._download(e.client)))
         self.btn_apply.on_click(lambda _e: self._guard(self._apply))
+        self.btn_apply_human.on_click(lambda _e: self._guard(self._apply))
+        for slot, dd in self.lane_dd.items():
+            dd.on_update(lambda e, slot=slot: self._lane_selected(slot, e))
         self.btn_revert.on_click(lambda _e: self._guard(self._revert))
 
     def _describe(self, name: str) -> str:
@@ -272,6 +319,24 @@ class ControlPanel:
         self.on_robot_change()
         self._sync_params(force=True)
         self.info(f"switched to the {robot}; both lanes restarted at rest")
+
+    def _lane_selected(self, slot: str, e: Any) -> None:
+        if e.client_id is None:  # our own sync, not the user
+            return
+        name = self.lane_dd[slot].value
+        if name == self.session.slots[slot].name:
+            return
+        self._clear_field_messages()
+        try:
+            self.session.update_params({SLOT_KEYS[slot]: name})
+        except ConfigError as exc:
+            self.lane_dd[slot].value = self.session.slots[slot].name
+            self._field_error(exc)
+            return
+        self.on_robot_change()  # the view redraws both arms and their panels
+        self._sync_params(force=True)
+        side = "left" if slot == "fixed" else "right"
+        self.info(f"the {side} arm now runs {name}; both arms restarted at rest")
 
     def _play(self) -> None:
         name = self.scenario_dd.value
@@ -375,17 +440,36 @@ class ControlPanel:
         if force or self.teach_cb.value == self._synced.get("teaching_mode", teach):
             self.teach_cb.value = teach
         self._synced["teaching_mode"] = teach
+        self._sync_lanes()
         panda = self.session.robot == "panda"
-        units = ", ".join(f"{k}: {u1 if panda else u2}" for k, _l, _h, u1, u2 in PARAM_FIELDS if u1)
+        units = ", ".join(
+            f"{k}: {u1 if panda else u2}"
+            for k, _l, _h, u1, u2 in (*PARAM_FIELDS, *HUMAN_FIELDS)
+            if u1
+        )
         self.units_md.content = (
             f"<small>Units ({self.session.robot}): {units}. Values are checked on the server; "
-            "continuous ones ramp in over 0.5 s; p, the inner loop and teaching mode "
-            "restart both lanes."
+            "continuous ones ramp in over 0.5 s; p, the inner loop, teaching mode, the "
+            "lanes, M_H and the delay restart both arms."
             "</small>"
         )
         key = visual_key(self.session.robot)
         if self.key_md.content != key:
             self.key_md.content = key
+
+    def _sync_lanes(self) -> None:
+        """Lane dropdowns and the trade-off text ← what the arms run."""
+        s = self.session
+        names = tuple(s.lane_catalogue)
+        slots = s.slots
+        for slot, dd in self.lane_dd.items():
+            if names and tuple(dd.options) != names:
+                dd.options = names
+            if dd.value != slots[slot].name:
+                dd.value = slots[slot].name
+        text = trade_off_text(slots)
+        if self.trade_md.content != text:
+            self.trade_md.content = text
 
     def _sync_autoplay(self, lat: dict[str, Any]) -> None:
         """The dropdown and the message follow the server's autoplay, whoever started it."""
@@ -461,10 +545,12 @@ class ControlPanel:
         if lat.get("recording"):
             extra += " · ⏺ recording"
         flags = []
-        for name in ("fixed", "intent"):
-            rec = lat["lanes"].get(name)
+        slots = lat.get("slots", {})
+        for slot in ("fixed", "intent"):
+            rec = lat["lanes"].get(slot)
             text = ", ".join(rec["flag_names"]) if rec and rec["flag_names"] else "ok"
             color = "#c0392b" if text != "ok" else "#27ae60"
+            name = slots.get(slot, {}).get("name", slot)
             flags.append(f"{name} <span style='color:{color}'>{text}</span>")
         parts.append(extra + " · " + " · ".join(flags))
         for warning in lat.get("warnings", []):
@@ -485,9 +571,10 @@ class ControlPanel:
                     if mf["human_work"] > 1e-12
                     else float("nan")
                 )
+                left, right = (s.slots[k].name for k in ("fixed", "intent"))
                 text = (
-                    f"**Human effort, last {min(mf['seconds'], WINDOW_S):.0f} s**, intention "
-                    f"estimation vs fixed rest: RMS ‖f‖ {fmt(mi['rms_force'], fu)} vs "
+                    f"**Human effort, last {min(mf['seconds'], WINDOW_S):.0f} s**, right "
+                    f"arm ({right}) vs left ({left}): RMS ‖f‖ {fmt(mi['rms_force'], fu)} vs "
                     f"{fmt(mf['rms_force'], fu)} (**{-red:+.0f} %**)"
                     + (f"; human work **{-wred:+.0f} %**" if math.isfinite(wred) else "")
                 )

@@ -13,6 +13,8 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
+# A lane's name as scenarios spell it ([lanes] keys); the session checks it exists.
+LaneName = Annotated[str, Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]{0,39}$")]
 
 
 def _rng(lo: float, hi: float, *, lo_open: bool = False) -> object:
@@ -53,10 +55,15 @@ class LiveParams(BaseModel):
         0.0, description="adaptation dead zone |f| [N] (Remark 5)"
     )
     inner_loop: Literal["adaptive", "model_based"] = "adaptive"
-    intent_policy: Literal["intent_robust", "intent"] = Field(
+    left_lane: LaneName = Field(
+        "fixed",
+        description="the lane the left-hand arm runs: any lane of the robot's base "
+        "scenario ([lanes]; GET /api/lanes lists them)",
+    )
+    right_lane: LaneName = Field(
         "intent_robust",
-        description="the right-hand arm's rest policy: the robust intention policy "
-        "(docs/robust_intent.md) or the paper's (11)-(18) as printed",
+        description="the lane the right-hand arm runs (default: the robust intention "
+        "policy, docs/robust_intent.md; 'intent' is the paper's (11)-(18) as printed)",
     )
     M_H: Annotated[float, _rng(0.0, 3.0)] = Field(
         0.0, description="the human hand's mass, carried by the arm [kg] (wrist: [kg·m²])"
@@ -98,7 +105,8 @@ class ParamsUpdate(BaseModel):
     p: int | None = None
     dead_zone: Finite | None = None
     inner_loop: Literal["adaptive", "model_based"] | None = None
-    intent_policy: Literal["intent_robust", "intent"] | None = None
+    left_lane: LaneName | None = None
+    right_lane: LaneName | None = None
     M_H: Finite | None = None
     delay: Finite | None = None
     teaching_mode: bool | None = None
@@ -106,7 +114,7 @@ class ParamsUpdate(BaseModel):
 
 
 STRUCTURAL = frozenset(
-    {"robot", "p", "inner_loop", "teaching_mode", "intent_policy", "M_H", "delay"}
+    {"robot", "p", "inner_loop", "teaching_mode", "left_lane", "right_lane", "M_H", "delay"}
 )
 # The live demo's reflex share of a delayed response (LimbParams.delayed_fraction):
 # about the largest reflex share of joint stiffness reported (Mirbagheri et al. 2000).

@@ -1,8 +1,8 @@
 """The light half of the live session: what a reader in another process needs.
 
-:class:`TelemetryReader` (windows of the lanes' ring buffers), :class:`Recording` and
-:class:`HandleBusy`. Imports nothing heavy at module level, so that ``hri serve`` can
-start its physics process before it loads numba and MuJoCo itself.
+:class:`TelemetryReader` (windows of the lanes' ring buffers), :class:`Recording`,
+:class:`LaneSlot` and :class:`HandleBusy`. Imports nothing heavy at module level, so
+that ``hri serve`` can start its physics process before it loads numba and MuJoCo itself.
 """
 
 from __future__ import annotations
@@ -20,6 +20,18 @@ WINDOW_S = 20.0  # [s] telemetry kept per lane (ring buffer)
 
 class HandleBusy(ConfigError):
     """Another client holds the handle."""
+
+
+@dataclass(frozen=True)
+class LaneSlot:
+    """What one arm of the demo runs: a lane of the robot's base scenario."""
+
+    name: str  # the lane's name in the scenario's [lanes]
+    rest: str  # its rest policy (hri_core.rest_policy.REST_POLICIES)
+    description: str
+
+    def as_dict(self) -> dict[str, str]:
+        return {"name": self.name, "rest": self.rest, "description": self.description}
 
 
 @dataclass

@@ -29,13 +29,56 @@ WINDOW_S = 15.0  # [s] shown in the charts and used for the running metrics
 N_POINTS = 300  # samples per series (15 s at 20 Hz); ~2.4 MB/s to each browser (Panda)
 CHART_H = 150  # [px]
 LAG_REFETCH_S = 1.0  # [s] a window this far behind the session clock is fetched anew
-LANE_TITLES = {"fixed": "Fixed-rest impedance", "intent": "Intention estimation"}
-LANE_BLURB = {
-    "fixed": "Rest position x_d = x₀ (where the hand started): the robot is a load; "
-    "the human must pull it all the way.",
-    "intent": "Rest position x_d = x̂_Hd, the RBF network's estimate of the human's "
-    "intention (eq. 11-18), tracked by the adaptive controller (eq. 28-29).",
+# How the demo presents a lane, by its rest policy: title, the 3D view's subtitle, the
+# chart tab's blurb, and the trade-off in a few words (for the lane picker).
+REST_TEXT: dict[str, tuple[str, str, str, str]] = {
+    "fixed": (
+        "Fixed-rest impedance",
+        "rest = start position x₀",
+        "Rest position x_d = x₀ (where the hand started): the robot is a load; the human "
+        "must pull it all the way.",
+        "steady (its damping C_d filters tremor), but the human pulls the whole load",
+    ),
+    "intent": (
+        "Intention estimation (paper)",
+        "rest = estimate x̂_Hd",
+        "Rest position x_d = x̂_Hd, the RBF network's estimate of the human's intention "
+        "(eq. 11-18) as printed, tracked by the adaptive controller (eq. 28-29).",
+        "least effort near the humans it was tuned for; chatters with stiff, heavy or noisy humans",
+    ),
+    "intent_robust": (
+        "Robust intention estimation",
+        "rest = passive point moved by x̂_Hd",
+        "The network's rate drives a passive rest point (a virtual mass on a damper, "
+        "leashed to the handle; docs/robust_intent.md), tracked by the adaptive "
+        "controller (eq. 28-29).",
+        "much less effort for any passive human; follows fast motions more slowly",
+    ),
 }
+
+
+def lane_text(slot: Any) -> tuple[str, str, str, str]:
+    """(title, subtitle, blurb, trade-off) of the lane an arm runs (an
+    :class:`app.live_reader.LaneSlot`); a lane configured from a policy (``set``
+    overrides) carries its own name in the title."""
+    title, subtitle, blurb, trade = REST_TEXT.get(
+        slot.rest, (slot.name, f"rest policy {slot.rest}", slot.description, slot.description)
+    )
+    if slot.name != slot.rest:
+        title = f"{title} · {slot.name}"
+        if slot.description:
+            blurb = f"{blurb} This lane: {slot.description}."
+    return title, subtitle, blurb, trade
+
+
+def lane_key(slots: Any) -> tuple[str, ...]:
+    """The lanes the arms run, left then right (``slots``: LaneSlot or dict values)."""
+    return tuple(v["name"] if isinstance(v, dict) else v.name for v in slots.values())
+
+
+def estimating(slot: Any) -> bool:
+    """The lane's rest point comes from an intention estimate (x̂_Hd, Ŵ are its own)."""
+    return str(slot.rest).startswith("intent")
 
 
 # ======================================================================================
@@ -236,7 +279,10 @@ class LanePanel:
         gui = server.gui
         self.panel = gui.add_panel()
         accent = HEX[lane]
-        tab = self.panel.add_tab(LANE_TITLES[lane], viser.Icon.CHART_LINE)
+        slot = session.slots[lane]
+        title, _sub, blurb, _trade = lane_text(slot)
+        self.estimating = estimating(slot)
+        tab = self.panel.add_tab(title, viser.Icon.CHART_LINE)
         # Place the panel before it gets charts: a uPlot chart measures its width when it
         # mounts, and one mounted before its panel moved into a split stayed ~0 px wide
         # (seen in headless Chromium under load).
@@ -247,7 +293,7 @@ class LanePanel:
             if width is not None:
                 self.panel.set_width(width)
         with tab:
-            gui.add_markdown(f"<span style='color:{accent}'>■</span> {LANE_BLURB[lane]}")
+            gui.add_markdown(f"<span style='color:{accent}'>■</span> {blurb}")
             self.metrics_md = gui.add_markdown("*waiting for data…*")
             empty = np.zeros(2)
             # human force
@@ -268,7 +314,7 @@ class LanePanel:
             self.pos_plots = []
             for i, a in enumerate(axes):
                 ser = [_series("x_Hd", HEX["human"], 2.0), _series("x", accent, 1.5)]
-                if lane == "intent":
+                if self.estimating:
                     ser.append(_series("x̂_Hd", HEX["estimate"], 1.5, [6, 4]))
                 name = f"{a} [{self.pu}]" if self.nh > 1 else f"angle q [{self.pu}]"
                 self.pos_plots.append(
@@ -292,7 +338,7 @@ class LanePanel:
                 height=CHART_H,
             )
             self.theta_plot = self.w_plot = None
-            if lane == "intent":
+            if self.estimating:
                 thser = [_series(f"θ̂{j + 1}", HEX["theta"][j], 1.5) for j in range(4)]
                 self.theta_plot = gui.add_uplot(
                     (empty,) * 5,
@@ -334,7 +380,7 @@ class LanePanel:
         self._push(self.force_plot, t, fcols, fu)
         _yield_gil()
         x_Hd, x = h.field("x_Hd"), h.field("x")
-        x_hat = h.field("x_hat") if self.lane == "intent" else None
+        x_hat = h.field("x_hat") if self.estimating else None
         for i, p in enumerate(self.pos_plots):
             cols = [x_Hd[:, i], x[:, i]]
             if x_hat is not None:
@@ -354,7 +400,7 @@ class LanePanel:
             f"human work ∫|f·ẋ|dt **{fmt(m['human_work'], 'J')}**"
             f" · RMS ‖x − x_Hd‖ {fmt(m['tracking_rmse'], pu)}",
         ]
-        if self.lane == "intent":
+        if self.estimating:
             th = h.rows[-1, h.sl["theta"]]
             wn = h.rows[-1, h.sl["W_norm"]]
             lines.append(

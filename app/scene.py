@@ -53,7 +53,7 @@ from hri_core.errors import ConfigError
 from . import viz_assets as va
 from .controls import ControlPanel
 from .framing import frame
-from .panels import LANE_TITLES, LaneHistory, LanePanel, SessionHistories
+from .panels import LaneHistory, LanePanel, SessionHistories, lane_key, lane_text
 
 PANEL_W = 390  # [px] width of the two docked columns
 LANE_Y = {"fixed": -0.55, "intent": 0.55}  # [m] base of each arm, scene y
@@ -113,19 +113,21 @@ class _Arms:
         self.offsets = np.array([[0.0, LANE_Y[lane], 0.0] for lane in self.LANES])
         accents = np.array([va.FIXED, va.INTENT], dtype=np.uint8)
         top = 1.12 if robot == "panda" else 0.85
+        slots = view.session.slots
         for lane, off, acc in zip(self.LANES, self.offsets, accents, strict=True):
+            title, subtitle, _blurb, _trade = lane_text(slots[lane])
             root = f"/demo/{lane}"
             sc.add_frame(root, show_axes=False, position=off)
             sc.add_label(
                 f"{root}/title",
-                LANE_TITLES[lane],
+                title,
                 position=(0.0, 0.0, top),
                 anchor="bottom-center",
                 font_screen_scale=1.35,
             )
             sc.add_label(
                 f"{root}/subtitle",
-                "rest = start position x₀" if lane == "fixed" else "rest = estimate x̂_Hd",
+                subtitle,
                 position=(0.0, 0.0, top),
                 anchor="top-center",
                 font_screen_scale=0.9,
@@ -417,6 +419,7 @@ class DemoView:
         self.stats = stats
         self._lock = threading.RLock()
         self.robot: str = ""
+        self.lane_key: tuple[str, ...] = ()  # the lanes drawn, left then right
         self.arms: _Arms | None = None
         self.lane_panels: dict[str, LanePanel] = {}
         self.histories = SessionHistories(session)
@@ -474,6 +477,7 @@ class DemoView:
             self.arms = None
             self._gizmo = None
             self.robot = robot
+            self.lane_key = lane_key(s.slots)
             self._root = sc.add_frame("/demo", show_axes=False)
             with self.server.atomic():
                 self.arms = _Arms(self)
@@ -549,11 +553,16 @@ class DemoView:
             return self._gizmo_origin + (handle - home)
         return _Arms.wrist_point(float(handle[0] - home[0]))
 
+    def _stale(self) -> bool:
+        """The session runs another robot or other lanes than the ones drawn."""
+        s = self.session
+        return s.robot != self.robot or lane_key(s.slots) != self.lane_key
+
     def _ensure_robot(self) -> None:
-        """Rebuild if the session's robot is not the one drawn (GUI callbacks: the update
-        thread may have noticed the change first)."""
+        """Rebuild if the session's robot or lanes are not the ones drawn (GUI callbacks:
+        the update thread may have noticed the change first)."""
         with self._lock:
-            if self.session.robot != self.robot:
+            if self._stale():
                 self.rebuild()
 
     def _build_handle(self) -> None:
@@ -697,8 +706,9 @@ class DemoView:
     def update_scene(self) -> None:
         lat = self.session.latest()
         with self._lock:
-            if lat["robot"] != self.robot:
-                if self.session.robot != self.robot:  # else: read before a rebuild
+            drawn = lat["robot"] == self.robot and lane_key(lat.get("slots", {})) == self.lane_key
+            if not drawn:
+                if self._stale():  # else: read before a rebuild
                     self.rebuild()
                 return
             self._lat, self._lat_wall = lat, time.monotonic()
@@ -726,7 +736,7 @@ class DemoView:
 
     def update_panels(self) -> None:
         with self._lock:
-            if self.session.robot != self.robot:
+            if self._stale():
                 self.rebuild()
             self.histories.poll()
             hist: dict[str, LaneHistory] = self.histories.hist

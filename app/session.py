@@ -1,6 +1,8 @@
 """The live session behind the browser demo and the REST API.
 
-Two lanes ("fixed", "intent") on the selected robot, fed the same human target x_Hd: the
+Two arms on the selected robot, each running a lane of the robot's base scenario (the
+user picks them; the slots are called "fixed" for the left arm and "intent" for the
+right, whatever they run: ``latest()["slots"]``), fed the same human target x_Hd: the
 browser handle, a REST client, or the autoplay of a scenario. Telemetry goes to a ring
 buffer per lane; everything the GUI, the 3D scene and the API show is read from it.
 
@@ -37,7 +39,7 @@ from .live_params import (
     LiveParams,
     ParamsUpdate,
 )
-from .live_reader import WINDOW_S, HandleBusy, Recording, TelemetryReader
+from .live_reader import WINDOW_S, HandleBusy, LaneSlot, Recording, TelemetryReader
 from .recording_store import COMPLETE, ENDED_EARLY, RecordingJournal, new_id, recover_journals
 
 BASE_SCENARIO = {"panda": "panda_reach.toml", "wrist": "paper_time_varying.toml"}
@@ -124,6 +126,15 @@ class LiveSession(TelemetryReader):
         if params is None:
             params = params_from_scenario(robot, load_scenario(path))
         sc = Scenario.from_dict(_apply_params(load_scenario_data(path), params), path.parent)
+        available = sc.lane_names()
+        chosen = {"fixed": params.left_lane, "intent": params.right_lane}
+        for slot, name in chosen.items():
+            if name not in available:
+                key = "left_lane" if slot == "fixed" else "right_lane"
+                raise ConfigError(
+                    f"no lane {name!r} for the {robot}; its lanes: {', '.join(available)}",
+                    key=key,
+                )
         self.scenario = sc
         self.params = params
         self.target_params = params
@@ -134,9 +145,14 @@ class LiveSession(TelemetryReader):
         q0 = np.asarray(sc.spec.plant.q0, float) if sc.spec.plant.q0 is not None else None
         gen = self.generation + 1
         configs = sc.build_lane_configs()
-        # two arms: the left one runs the fixed-rest lane, the right one the chosen
-        # intention policy; the telemetry calls them "fixed" and "intent"
-        for slot, name in (("fixed", "fixed"), ("intent", params.intent_policy)):
+        # two arms, each running a lane of the scenario chosen by the user (left_lane,
+        # right_lane); the telemetry keeps calling the two slots "fixed" (left) and
+        # "intent" (right), and ``slots`` says which lane each one runs
+        self.lane_catalogue = {
+            name: LaneSlot(name, sec.rest, sec.description) for name, sec in sc.spec.lanes.items()
+        }
+        self.slots = {slot: self.lane_catalogue[name] for slot, name in chosen.items()}
+        for slot, name in chosen.items():
             alloc = self._lane_alloc(f"g{gen}-{slot}")
             cfg = configs[name]
             lane = Lane(name, cfg, sc.make_plant(), capacity=self.capacity, alloc=alloc)
@@ -275,7 +291,8 @@ class LiveSession(TelemetryReader):
             if "robot" in changes and changes["robot"] != self.robot:
                 base = load_scenario(self.scenario_dir / BASE_SCENARIO[changes["robot"]])
                 defaults = params_from_scenario(changes["robot"], base).model_dump()
-                merged = defaults | {k: v for k, v in changes.items()}
+                keep = {k: getattr(self.target_params, k) for k in ("left_lane", "right_lane")}
+                merged = defaults | keep | changes  # the arms keep their lanes
             new = LiveParams.model_validate(merged)
         except ValidationError as exc:
             err = exc.errors()[0]
@@ -309,8 +326,15 @@ class LiveSession(TelemetryReader):
         robot = sc.spec.plant.kind
         if robot != self.robot:
             base = load_scenario(self.scenario_dir / BASE_SCENARIO[robot])
+            params = params_from_scenario(robot, base)
+            lanes = base.lane_names()
+            keep = {
+                k: getattr(self.target_params, k)
+                for k in ("left_lane", "right_lane")
+                if getattr(self.target_params, k) in lanes
+            }
             with self.lock:
-                self._build(robot, params_from_scenario(robot, base))
+                self._build(robot, params.model_copy(update=keep))  # the arms keep their lanes
         # the path is computed outside the lock: physics keeps ticking meanwhile
         t = np.arange(0.0, sc.duration, self.dt)
         path = sc.intention(tuple(float(v) for v in self.home)).sample(t)
@@ -446,6 +470,7 @@ class LiveSession(TelemetryReader):
                 "units": {"force": self.info.force_unit, "position": self.info.position_unit},
                 "autoplay": self.autoplay["name"] if self.autoplay else None,
                 "recording": self.recording.id if self.recording else None,
+                "slots": {slot: ls.as_dict() for slot, ls in self.slots.items()},
                 "lanes": {},
             }
             if self.tick_count == 0:

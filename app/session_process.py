@@ -42,7 +42,7 @@ import numpy as np
 from hri_core.errors import ConfigError, HriError, PlantError
 from hri_core.telemetry_layout import Layout
 
-from .live_reader import HandleBusy, Recording, TelemetryReader
+from .live_reader import HandleBusy, LaneSlot, Recording, TelemetryReader
 
 if TYPE_CHECKING:
     from .session import LiveSession
@@ -202,6 +202,8 @@ class _Host:
                 "capacity": s.capacity,
                 "info": s.info,
                 "home": s.home.copy(),
+                "slots": dict(s.slots),
+                "lane_catalogue": dict(s.lane_catalogue),
                 "pid": os.getpid(),
                 "lanes": {
                     name: {
@@ -548,6 +550,14 @@ class SessionProcess(TelemetryReader):
     @property
     def home(self) -> np.ndarray:
         return self._current()["home"]
+
+    @property
+    def slots(self) -> dict[str, LaneSlot]:
+        return self._current()["slots"]
+
+    @property
+    def lane_catalogue(self) -> dict[str, LaneSlot]:
+        return self._current()["lane_catalogue"]
 
     # ------------------------------------------------------------------ status vector
     def _stat(self, name: str) -> float:

@@ -131,7 +131,7 @@ def test_intent_lane_needs_less_force_than_fixed_lane() -> None:
     """The paper's claim, through the API: a step of the handle on the wrist, 3 s, with
     the right-hand arm on the paper's policy."""
     session, client = make()
-    r = client.put("/api/params", json={"intent_policy": "intent"})
+    r = client.put("/api/params", json={"right_lane": "intent"})
     assert r.status_code == 200, r.text
     assert client.put("/api/handle", json={"x_Hd": [0.5]}).status_code == 200
     ticks(session, 3000)
@@ -670,7 +670,7 @@ def test_robust_arm_needs_less_force_on_a_voluntary_motion() -> None:
     """The default right-hand arm (robust policy) against the fixed arm, through the
     API: the handle moved along a 0.25 Hz sine of 0.3 rad, as a hand would."""
     session, client = make()
-    assert client.get("/api/params").json()["params"]["intent_policy"] == "intent_robust"
+    assert client.get("/api/params").json()["params"]["right_lane"] == "intent_robust"
     for k in range(60):  # 6 s, a handle update every 0.1 s
         x = 0.3 * math.sin(2 * math.pi * 0.25 * 0.1 * k)
         assert client.put("/api/handle", json={"x_Hd": [x]}).status_code == 200
@@ -697,3 +697,37 @@ def test_robust_arm_holds_still_with_the_stiffest_human() -> None:
         flags = lane.rows[:3000, lane.layout.slices()["flags"]][:, 0].astype(int)
         assert not (flags & ~(1 << 5)).any(), (name, set(flags.tolist()))  # only the box
     assert tv["intent"] <= tv["fixed"] + 1e-9, tv
+
+
+def test_either_arm_runs_any_lane_of_the_scenario() -> None:
+    """Lanes are configuration live too: GET /api/lanes lists the base scenario's lanes,
+    PUT /api/params with left_lane/right_lane puts any of them on either arm, and the
+    state says which lane each arm runs."""
+    session, client = make()
+    body = client.get("/api/lanes").json()
+    names = [lane["name"] for lane in body["available"]]
+    assert {"fixed", "intent", "intent_robust"} <= set(names)
+    assert body["slots"]["fixed"]["name"] == "fixed"
+    assert body["slots"]["intent"]["name"] == "intent_robust"
+    r = client.put("/api/params", json={"left_lane": "intent", "right_lane": "fixed"})
+    assert r.status_code == 200, r.text
+    assert session.lanes["fixed"].config.rest == "intent"
+    assert session.lanes["intent"].config.rest == "fixed"
+    assert client.put("/api/handle", json={"x_Hd": [0.4]}).status_code == 200
+    ticks(session, 2000)
+    st = client.get("/api/state").json()
+    assert st["slots"]["fixed"]["name"] == "intent" and st["slots"]["intent"]["rest"] == "fixed"
+    m = st["metrics"]  # the paper's lane is now on the left and needs less force
+    assert m["fixed"]["peak_abs_force"] < 0.5 * m["intent"]["peak_abs_force"], m
+
+
+def test_an_unknown_lane_is_rejected_and_changes_nothing() -> None:
+    session, client = make()
+    gen = session.generation
+    r = client.put("/api/params", json={"right_lane": "no_such_lane"})
+    assert r.status_code == 422
+    assert "right_lane" in r.text and "no_such_lane" in r.text and "intent_robust" in r.text
+    assert session.generation == gen
+    assert client.get("/api/lanes").json()["slots"]["intent"]["name"] == "intent_robust"
+    r = client.put("/api/params", json={"left_lane": "../etc"})
+    assert r.status_code == 422 and "left_lane" in r.text

@@ -62,6 +62,10 @@ BAD = [
     ("dead_zone", 1e12),
     ("p", -3),
     ("p", 10**9),
+    ("M_H", 5.0),  # above the 3 kg (kg·m²) a hand and forearm could weigh
+    ("M_H", math.nan),
+    ("delay", 0.3),  # above the 150 ms of the slowest reflex
+    ("delay", -0.01),
 ]
 
 
@@ -128,3 +132,40 @@ def test_a_good_gui_value_is_applied_and_ramped(demo) -> None:  # type: ignore[n
     assert session.target_params.G_H == pytest.approx(new)
     assert "applied G_H" in panel.msg_md.content
     assert "G_H" in session.ramping()  # ramped in, not jumped
+
+
+def test_the_lane_dropdowns_switch_the_arms_and_reject_unknown_lanes(demo) -> None:  # type: ignore[no-untyped-def]
+    vs, view, session = demo
+    panel = view.controls
+    gen = session.generation
+    run_async(_send(vs.get_port(), [_msg(panel.lane_dd["intent"]._impl.uuid, "../../etc")]))
+    assert session.slots["intent"].name == "intent_robust"
+    assert session.generation == gen
+    assert panel.lane_dd["intent"].value == "intent_robust"  # shows what runs again
+    assert "right_lane" in panel.field_msg["right_lane"].content
+    run_async(_send(vs.get_port(), [_msg(panel.lane_dd["intent"]._impl.uuid, "intent")]))
+    try:
+        assert session.slots["intent"].name == "intent"
+        assert session.lanes["intent"].config.rest == "intent"
+        assert view.lane_key == ("fixed", "intent")  # the view redrew its arms and panels
+        assert "Intention estimation (paper)" in panel.trade_md.content
+    finally:
+        session.update_params({"right_lane": "intent_robust"})
+
+
+def test_hand_mass_and_delay_from_the_gui_reach_the_human(demo) -> None:  # type: ignore[no-untyped-def]
+    vs, view, session = demo
+    panel = view.controls
+    frames = [
+        _msg(panel.inputs["M_H"]._impl.uuid, 0.8),
+        _msg(panel.inputs["delay"]._impl.uuid, 0.1),
+        _msg(panel.btn_apply_human._impl.uuid, True),
+    ]
+    run_async(_send(vs.get_port(), frames))
+    try:
+        assert session.target_params.M_H == pytest.approx(0.8)
+        assert session.target_params.delay == pytest.approx(0.1)
+        for lane in session.lanes.values():  # every arm carries the same hand
+            assert lane.config.limb.delay == pytest.approx(0.1)
+    finally:
+        session.update_params({"M_H": 0.0, "delay": 0.0})

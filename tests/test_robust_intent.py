@@ -131,13 +131,13 @@ def test_live_view_warns_when_a_lane_oscillates_or_winds_up() -> None:
     from app.session import LiveSession
 
     s = LiveSession("wrist")
-    s.update_params({"intent_policy": "intent", "G_H": 30.0, "C_H": 0.6, "ramp_s": 0.0})
+    s.update_params({"right_lane": "intent", "G_H": 30.0, "C_H": 0.6, "ramp_s": 0.0})
     s.set_handle([0.3])
     for _ in range(2000):
         s.tick()
     warnings = s.latest()["warnings"]
     assert any("intent lane oscillates" in w for w in warnings), warnings
-    s.update_params({"intent_policy": "intent_robust"})
+    s.update_params({"right_lane": "intent_robust"})
     s.set_handle([0.3])
     for _ in range(2000):
         s.tick()

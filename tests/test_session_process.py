@@ -120,6 +120,21 @@ def test_robot_switch_maps_the_new_generation(proc: SessionProcess, client: Test
     assert proc.robot == "panda"
 
 
+def test_lane_choice_crosses_the_process_boundary(proc: SessionProcess, client: TestClient) -> None:
+    """The arms' lanes are chosen in the parent and run in the child; the parent's
+    ``slots`` and the child's state agree, and keep through a robot switch."""
+    assert client.put("/api/params", json={"left_lane": "intent"}).status_code == 200
+    try:
+        assert proc.slots["fixed"].name == "intent" and proc.slots["fixed"].rest == "intent"
+        wait_for(lambda: proc.tick_count > 10, what="ticks")
+        assert client.get("/api/state").json()["slots"]["fixed"]["name"] == "intent"
+        assert client.put("/api/params", json={"robot": "wrist"}).status_code == 200
+        assert proc.slots["fixed"].name == "intent"  # the arms keep their lanes
+    finally:
+        client.put("/api/params", json={"robot": "panda", "left_lane": "fixed"})
+    assert proc.slots["fixed"].name == "fixed"
+
+
 def test_recording_round_trip(client: TestClient) -> None:
     rid = client.post("/api/record/start").json()["id"]
     time.sleep(0.3)

@@ -27,8 +27,8 @@ def test_each_student_gets_own_arms_and_a_full_room_says_so(
     page = browser.new_context(viewport={"width": 1600, "height": 900}).new_page()
     page.goto(classroom_server.view)
     page.wait_for_selector("canvas", timeout=60_000)
-    page.get_by_text("Fixed-rest impedance").first.wait_for(timeout=90_000)
-    page.get_by_text("Intention estimation").last.wait_for(timeout=90_000)
+    page.get_by_text("Fixed-rest impedance", exact=True).first.wait_for(timeout=90_000)
+    page.get_by_text("Robust intention estimation", exact=True).last.wait_for(timeout=90_000)
     other = ViserClient(f"ws://127.0.0.1:{classroom_server.port}")
     try:
         wait_for(
@@ -46,7 +46,7 @@ def test_each_student_gets_own_arms_and_a_full_room_says_so(
         wait_for(lambda: _room(classroom_server)["taken"] == 1, what="seat 1 freed")
         third = browser.new_context(viewport={"width": 1200, "height": 700}).new_page()
         third.goto(classroom_server.view)  # ... which the next student takes
-        third.get_by_text("Fixed-rest impedance").first.wait_for(timeout=90_000)
+        third.get_by_text("Fixed-rest impedance", exact=True).first.wait_for(timeout=90_000)
         fourth = browser.new_context(viewport={"width": 1200, "height": 700}).new_page()
         fourth.goto(classroom_server.view)
         fourth.get_by_text("The classroom is full").first.wait_for(timeout=60_000)

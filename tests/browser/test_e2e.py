@@ -24,8 +24,8 @@ def _open(browser: Any, url: str) -> Any:
     page = browser.new_context(viewport={"width": 1600, "height": 900}).new_page()
     page.goto(url)
     page.wait_for_selector("canvas", timeout=60_000)
-    page.get_by_text("Fixed-rest impedance").first.wait_for(timeout=60_000)
-    page.get_by_text("Intention estimation").first.wait_for(timeout=60_000)
+    page.get_by_text("Fixed-rest impedance", exact=True).first.wait_for(timeout=60_000)
+    page.get_by_text("Robust intention estimation", exact=True).first.wait_for(timeout=60_000)
     page.wait_for_timeout(8000)  # first WebGL frames (SwiftShader) and chart data
     return page
 
@@ -47,7 +47,15 @@ def test_rest_handle_moves_both_arms_and_intent_needs_less_force(
     server, browser, artifacts
 ) -> None:  # type: ignore[no-untyped-def]
     page = _open(browser, server.view)
-    http_send(server.api + "/api/params", "PUT", {"intent_policy": "intent"})  # the paper's claim
+    http_send(server.api + "/api/params", "PUT", {"right_lane": "intent"})  # the paper's claim
+    try:
+        _sweep_and_compare(server, page, artifacts)
+    finally:  # the module's server serves the next tests with its default lanes
+        http_send(server.api + "/api/params", "PUT", {"right_lane": "intent_robust"})
+        page.close()
+
+
+def _sweep_and_compare(server: Any, page: Any, artifacts: Any) -> None:
     http_send(server.api + "/api/reset", "POST")
     time.sleep(0.5)
     s0 = http_get(server.api + "/api/state")
@@ -77,7 +85,32 @@ def test_rest_handle_moves_both_arms_and_intent_needs_less_force(
     print("metrics during the sweep:", json.dumps(m))
     assert m["intent"]["rms_force"] < 0.5 * m["fixed"]["rms_force"]
     assert m["intent"]["peak_abs_force"] < 0.5 * m["fixed"]["peak_abs_force"]
-    page.close()
+
+
+def test_the_lane_picker_puts_the_papers_policy_on_the_right_arm(
+    server, browser, artifacts
+) -> None:  # type: ignore[no-untyped-def]
+    """The GUI's lane picker: open the (collapsed) folder, choose the paper's lane for the
+    right arm; the server runs it, and the right panel and 3D label say so."""
+    page = _open(browser, server.view)
+    try:
+        page.get_by_text("Arms' lanes & the human").first.click()
+        box = page.get_by_label("Right arm")
+        box.first.click()
+        page.get_by_role("option", name="intent", exact=True).click()
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            if http_get(server.api + "/api/lanes")["slots"]["intent"]["name"] == "intent":
+                break
+            time.sleep(0.2)
+        assert http_get(server.api + "/api/lanes")["slots"]["intent"]["name"] == "intent"
+        page.get_by_text("Intention estimation (paper)", exact=True).first.wait_for(timeout=60_000)
+        page.get_by_text("M_H (hand)").first.wait_for(timeout=10_000)  # the human's fields
+        page.wait_for_timeout(3000)
+        page.screenshot(path=str(artifacts / "e2e_lane_picker.png"), timeout=90_000)
+    finally:
+        http_send(server.api + "/api/params", "PUT", {"right_lane": "intent_robust"})
+        page.close()
 
 
 def _gizmo_pixels(png: str) -> np.ndarray:

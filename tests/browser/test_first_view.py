@@ -33,7 +33,7 @@ def _open(browser: Any, url: str, width: int, height: int) -> Any:
     page = browser.new_context(viewport={"width": width, "height": height}).new_page()
     page.goto(url)
     page.wait_for_selector("canvas", timeout=180_000)  # slow on a loaded 2-core machine
-    page.get_by_text("Intention estimation").first.wait_for(timeout=180_000)
+    page.get_by_text("Robust intention estimation", exact=True).first.wait_for(timeout=180_000)
     page.wait_for_timeout(8000)  # first WebGL frames (SwiftShader) and the framing
     return page
 

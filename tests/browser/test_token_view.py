@@ -45,8 +45,8 @@ def test_view_with_token_shows_the_demo(token_server, browser, artifacts) -> Non
     page = browser.new_context(viewport={"width": 1600, "height": 900}).new_page()
     page.goto(token_server.view + f"?token={TOKEN}")
     page.wait_for_selector("canvas", timeout=60_000)
-    page.get_by_text("Fixed-rest impedance").first.wait_for(timeout=60_000)
-    page.get_by_text("Intention estimation").first.wait_for(timeout=60_000)
+    page.get_by_text("Fixed-rest impedance", exact=True).first.wait_for(timeout=60_000)
+    page.get_by_text("Robust intention estimation", exact=True).first.wait_for(timeout=60_000)
     page.wait_for_timeout(8000)
     assert page.get_by_text("Human force f").count() >= 2
     shot = artifacts / "token_view.png"
