@@ -54,6 +54,14 @@ REST_TEXT: dict[str, tuple[str, str, str, str]] = {
         "controller (eq. 28-29).",
         "much less effort for any passive human; follows fast motions more slowly",
     ),
+    "variable_admittance": (
+        "Variable admittance",
+        "rest = x₀, damping follows the motion",
+        "Rest position x_d = x₀; the damping C of (7) falls while the human accelerates "
+        "and rises while they decelerate (Duchaine & Gosselin 2007; Lecours et al. 2012; "
+        "docs/baselines.md).",
+        "lighter to start a motion, steady when stopping; between fixed and intent",
+    ),
 }
 
 
