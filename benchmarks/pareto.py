@@ -4,15 +4,18 @@ over its gains) and of both intention policies (over α), on the wrist and the P
 populations. Runs (or resumes) the six ``studies/pareto_*.toml`` studies, each with its
 own report, then writes ``docs/figures/pareto.png`` and ``OUT/pareto.json``.
 
-    .venv/bin/python benchmarks/pareto.py --workers 2              # ~30 min on 2 cores
+    .venv/bin/python benchmarks/pareto.py --workers 2              # ~40 min on 2 cores
     .venv/bin/python benchmarks/pareto.py --only-plot              # from finished studies
 
-A setting's point is the median over its subjects of each metric; a setting is marked
-unstable (hollow red ring) when any of its runs chattered or diverged
-(:func:`hri_core.metrics.stability`; the swept fixed lane is its own reference, so for it
-only divergence counts). The finding (``pareto.json``, printed): for each robot, the
-largest effort saving of a stable intention setting over the least-effort stable
-baseline setting that is at least as steady and at least as precise.
+A setting's point is the median over its subjects of each metric. A setting is marked
+unstable (red ring) when any of its runs chattered or diverged
+(:func:`hri_core.metrics.stability`) on a subject whose fixed lane at the paper's damping
+ran stably: on the Panda subset that fixed lane itself hits the torque-rate limit for
+most subjects (sensor noise and heavy hands of the population), and a baseline is not
+blamed for what the paper's setting does too. The swept fixed lane is its own chatter
+reference, so for it only divergence counts. The finding (``pareto.json``, printed): for
+each robot, the largest effort saving of a stable intention setting over the
+least-effort stable baseline setting that is at least as steady and at least as precise.
 """
 
 from __future__ import annotations
@@ -44,6 +47,7 @@ STYLE = {  # lane: colour, marker, label
 }
 # the lanes each study contributes points for (the fixed lane of the va and intent
 # studies is their reference at the paper's damping, not a swept setting)
+UNSTABLE_LABEL = "unstable (a run chattered or diverged where the paper's fixed lane did not)"
 SWEPT = {"fixed": ("fixed",), "va": ("variable_admittance",), "intent": INTENT}
 
 
@@ -66,10 +70,32 @@ def _median(rows: list[dict[str, Any]], key: str) -> float | None:
     return float(np.median(vals)) if vals else None
 
 
-def settings(folder: Path, lanes: tuple[str, ...]) -> list[dict[str, Any]]:
-    """One point per (lane, grid point): medians over the subjects, unstable share."""
+def _unstable(r: dict[str, Any]) -> bool:
+    return r.get("status") != "ok" or not r.get("stable", False)
+
+
+def reference_verdicts(folder: Path, C_d: float) -> dict[int, bool]:
+    """Subject → whether the fixed lane at the paper's damping ``C_d`` (from the robot's
+    fixed study) chattered or diverged."""
     from hri_core.study.results import read_table
 
+    rows = read_table(folder).to_pylist()
+    return {
+        int(r["subject"]): _unstable(r)
+        for r in rows
+        if r["lane"] == "fixed" and math.isclose(r["impedance.C_d"], C_d)
+    }
+
+
+def settings(
+    folder: Path, lanes: tuple[str, ...], ref: dict[int, bool] | None = None
+) -> list[dict[str, Any]]:
+    """One point per (lane, grid point): medians over the subjects; the share of runs
+    that chattered or diverged, and the share that did while the fixed lane at the
+    paper's damping (``ref``: subject → unstable) ran the same subject stably."""
+    from hri_core.study.results import read_table
+
+    ref = ref or {}
     rows = read_table(folder).to_pylist()
     grid_cols = [c for c in rows[0] if c.startswith(("impedance.", "rest_params.", "estimator."))]
     out = []
@@ -80,13 +106,15 @@ def settings(folder: Path, lanes: tuple[str, ...]) -> list[dict[str, Any]]:
                 by_point.setdefault(int(r.get("grid_point", 0)), []).append(r)
         for _point, rs in sorted(by_point.items()):
             ok = [r for r in rs if r.get("status") == "ok"]
-            bad = sum(1 for r in rs if r.get("status") != "ok" or not r.get("stable", False))
+            bad = sum(1 for r in rs if _unstable(r))
+            worse = sum(1 for r in rs if _unstable(r) and not ref.get(int(r["subject"]), False))
             out.append(
                 {
                     "lane": lane,
                     "setting": {c: rs[0].get(c) for c in grid_cols},
                     "runs": len(rs),
                     "unstable_share": bad / len(rs),
+                    "unstable_beyond_paper_fixed": worse / len(rs),
                     "human_work": _median(ok, "human_work"),
                     "steadiness": _median(ok, "tremor_transmission"),
                     "precision": _median(ok, "precision_error"),
@@ -96,12 +124,20 @@ def settings(folder: Path, lanes: tuple[str, ...]) -> list[dict[str, Any]]:
     return out
 
 
+def paper_damping(robot: str, studies: Path) -> float:
+    """C_d of the robot's base scenario (the paper's fixed lane; first axis)."""
+    from hri_core.study.spec import load_study
+
+    study = load_study(studies / f"pareto_{robot}_fixed.toml")
+    return float(study.base_data["impedance"]["C_d"][0])
+
+
 def finding(points: list[dict[str, Any]]) -> dict[str, Any]:
     """The best saving of a stable intention setting over the least-effort stable baseline
     at least as steady and as precise (None when no baseline matches any)."""
 
     def usable(p: dict[str, Any]) -> bool:
-        return p["unstable_share"] == 0 and None not in (
+        return p["unstable_beyond_paper_fixed"] == 0 and None not in (
             p["human_work"],
             p["steadiness"],
             p["precision"],
@@ -148,7 +184,7 @@ def plot(all_points: dict[str, list[dict[str, Any]]], path: Path) -> None:
                 ys = [p["human_work"] for p in ps]
                 ax.plot(xs, ys, color=colour, lw=0.6, alpha=0.4)
                 ax.scatter(xs, ys, color=colour, marker=marker, s=36, label=name, zorder=3)
-                bad = [p for p in ps if p["unstable_share"] > 0]
+                bad = [p for p in ps if p["unstable_beyond_paper_fixed"] > 0]
                 ax.scatter(
                     [p[key] for p in bad],
                     [p["human_work"] for p in bad],
@@ -157,7 +193,7 @@ def plot(all_points: dict[str, list[dict[str, Any]]], path: Path) -> None:
                     edgecolors="#d62728",
                     linewidths=1.4,
                     zorder=4,
-                    label="unstable (a run chattered or diverged)" if lane == "fixed" else None,
+                    label=UNSTABLE_LABEL if lane == "fixed" else None,
                 )
             ax.set_xscale("log")
             ax.set_yscale("log")
@@ -169,10 +205,8 @@ def plot(all_points: dict[str, list[dict[str, Any]]], path: Path) -> None:
     for ax in axes.flat:
         for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
             handles.setdefault(lab, h)
-    if not any(
-        lab.startswith("unstable") for lab in handles
-    ):  # keep the legend entry for the marking
-        handles["unstable (a run chattered or diverged)"] = plt.Line2D(
+    if UNSTABLE_LABEL not in handles:  # keep the legend entry for the marking
+        handles[UNSTABLE_LABEL] = plt.Line2D(
             [], [], marker="o", ls="", mfc="none", mec="#d62728", ms=10
         )
     fig.legend(handles.values(), handles.keys(), loc="lower center", ncol=3, fontsize=9)
@@ -198,10 +232,14 @@ def main() -> None:
     result: dict[str, Any] = {}
     for robot in ROBOTS:
         pts: list[dict[str, Any]] = []
+        ref_folder = args.out / f"pareto_{robot}_fixed"
+        if not (ref_folder / "results.parquet").exists():
+            continue
+        ref = reference_verdicts(ref_folder, paper_damping(robot, args.studies))
         for fam in FAMILIES:
             folder = args.out / f"pareto_{robot}_{fam}"
             if (folder / "results.parquet").exists():
-                pts += settings(folder, SWEPT[fam])
+                pts += settings(folder, SWEPT[fam], ref)
         all_points[robot] = pts
         result[robot] = {"settings": pts, "finding": finding(pts)}
         f = result[robot]["finding"]
