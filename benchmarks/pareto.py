@@ -31,6 +31,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.ticker import FuncFormatter, LogLocator
 
 from hri_core.atomic import atomic_path, atomic_write_text
 
@@ -47,6 +48,7 @@ STYLE = {  # lane: colour, marker, label
 }
 # the lanes each study contributes points for (the fixed lane of the va and intent
 # studies is their reference at the paper's damping, not a swept setting)
+PLAIN = FuncFormatter(lambda v, _pos: f"{v:g}")
 UNSTABLE_LABEL = "unstable (a run chattered or diverged where the paper's fixed lane did not)"
 SWEPT = {"fixed": ("fixed",), "va": ("variable_admittance",), "intent": INTENT}
 
@@ -197,6 +199,10 @@ def plot(all_points: dict[str, list[dict[str, Any]]], path: Path) -> None:
                 )
             ax.set_xscale("log")
             ax.set_yscale("log")
+            for axis in (ax.xaxis, ax.yaxis):  # ticks at 1, 2, 5 per decade, plain numbers
+                axis.set_minor_locator(LogLocator(subs=(2.0, 5.0)))
+                axis.set_minor_formatter(PLAIN)
+                axis.set_major_formatter(PLAIN)
             ax.set_xlabel(label)
             ax.set_ylabel(f"median human work [{units[robot][1]}]")
             ax.set_title(f"{robot}")
