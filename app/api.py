@@ -57,6 +57,7 @@ from starlette.concurrency import run_in_threadpool
 from starlette.websockets import WebSocketDisconnect, WebSocketState
 
 from hri_core.errors import ConfigError
+from hri_core.resources import shipped_dir
 from hri_core.run import axis_names
 
 from .api_docs import install_offline_docs
@@ -66,8 +67,7 @@ from .recording_store import list_recordings
 from .session import HandleBusy, LiveSession
 from .snapshot import LATEST_MAX_AGE_S, METRICS_MAX_AGE_S, StateSnapshots
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
-STATIC_DIR = REPO_ROOT / "static"
+STATIC_DIR = shipped_dir("static")  # static/ of the checkout, or of the wheel
 
 # Recording ids as the session makes them ("20261212-115934-a1b2c3"), or any other plain
 # name: letters, digits, '_' and '-' only, so an id can never name a path outside the

@@ -11,8 +11,6 @@ from pathlib import Path
 
 from hri_core.errors import HriError
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
-
 
 def _progress_printer(enabled: bool):  # type: ignore[no-untyped-def]
     last = [0.0]
@@ -136,7 +134,7 @@ def cmd_bench(args: argparse.Namespace) -> int:
     from hri_core.bench import bench, format_bench
     from hri_core.scenario import load_scenario
 
-    path = args.scenario or REPO_ROOT / "scenarios" / "paper_time_varying.toml"
+    path = args.scenario or "paper_time_varying"  # a shipped scenario by its bare name
     sc = load_scenario(path)
     res = bench(sc, duration=args.duration, calls=args.calls)
     print(format_bench(res))
@@ -234,12 +232,15 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
     st.set_defaults(fn=cmd_study)
     b = sub.add_parser("bench", help="benchmark one lane step and a two-lane run")
-    b.add_argument("--scenario", help="scenario TOML (default: paper_time_varying)")
+    b.add_argument(
+        "--scenario",
+        help="a shipped scenario by name or a scenario TOML (default: paper_time_varying)",
+    )
     b.add_argument("--duration", type=float, default=20.0, help="two-lane run length [s]")
     b.add_argument("--calls", type=int, default=20000, help="calls per median")
     b.add_argument("--json", help="also write the results to this file")
     b.set_defaults(fn=cmd_bench)
-    from hri_core.labs.cli import add_lab_parser
+    from hri_labs.cli import add_lab_parser
 
     add_lab_parser(sub)
     return p

@@ -3,7 +3,7 @@
 
 - **Streaming.** A running recording is a journal ``.<id>.journal`` in the recordings
   folder, already in the recording's CSV format (header, then ``t`` from the start and
-  one value per axis; see :mod:`hri_core.labs.recording`). The physics thread only queues
+  one value per axis; see :mod:`hri_labs.recording`). The physics thread only queues
   its rows (:meth:`RecordingJournal.append`, a deque append); a flusher thread appends
   them to the journal and fsyncs it every :data:`FLUSH_S`, so a crash of any kind loses
   at most the last ~``FLUSH_S`` of motion.
@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from hri_core.atomic import atomic_write_text
-from hri_core.labs.recording import PANDA_HEADER, WRIST_HEADER
+from hri_labs.recording import PANDA_HEADER, WRIST_HEADER
 
 FLUSH_S = 0.25  # [s] rows reach the disk at least this often (the issue asks <= 0.5 s)
 COMPLETE = "complete"

@@ -370,11 +370,12 @@ class SessionProcess(TelemetryReader):
             str(self.recordings_dir),
             str(self._scenario_dir or ""),
         )
+        # -P: the installed package (wheel or editable), never a same-named folder of
+        # the working directory; no PYTHONPATH needed
         self._proc = subprocess.Popen(
-            [sys.executable, "-m", "app.session_process", str(theirs.fileno())],
+            [sys.executable, "-P", "-m", "app.session_process", str(theirs.fileno())],
             pass_fds=(theirs.fileno(),),
             stdin=subprocess.PIPE,
-            env=_child_env(),
         )
         assert self._proc.stdin is not None
         self._proc.stdin.write(pickle.dumps((*args, self._params)))
@@ -682,14 +683,6 @@ class SessionProcess(TelemetryReader):
 
     def ramping(self) -> list[str]:
         return self._call("ramping")
-
-
-def _child_env() -> dict[str, str]:
-    """This environment, with this package importable whatever the working directory."""
-    env = dict(os.environ)
-    root = str(Path(__file__).resolve().parents[1])
-    env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
-    return env
 
 
 def _rebuild_error(value: tuple[str, str, str | None]) -> HriError:

@@ -28,8 +28,6 @@ def _cache_dir() -> Path:
     root = Path(__file__).resolve().parent
     h = hashlib.sha256()
     for src in sorted(root.rglob("*.py")):
-        if "labs" in src.relative_to(root).parts:  # no kernels there: edits need no recompile
-            continue
         h.update(src.relative_to(root).as_posix().encode())
         h.update(src.read_bytes())
     base = Path(os.environ.get("HRI_NUMBA_CACHE", Path.home() / ".cache" / "hri-intent"))

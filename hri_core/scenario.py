@@ -36,6 +36,7 @@ from .intention import (
 from .lane import HoldParams, LaneConfig
 from .limb import GainSchedule, LimbParams, SensorParams
 from .rbfnn import RbfParams
+from .resources import resolve_shipped, shipped_dir, shipped_names
 from .rest_policy import AssistParams
 from .safety import SafetyParams
 from .schedules import Schedule
@@ -787,39 +788,19 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None) -> Scena
         raise ConfigError(str(exc), key=p.name) from None
 
 
-SCENARIO_DIR = Path(__file__).resolve().parent.parent / "scenarios"
+SCENARIO_DIR = shipped_dir("scenarios")  # scenarios/ of the checkout, or of the wheel
 
 
 def shipped_scenarios() -> list[str]:
     """Names of the scenarios shipped in :data:`SCENARIO_DIR`."""
-    return sorted(p.stem for p in SCENARIO_DIR.glob("*.toml"))
+    return shipped_names("scenarios")
 
 
 def resolve_scenario_path(name_or_path: str | Path, base_dir: Path | None = None) -> Path:
     """A scenario file from a path (absolute, or relative to ``base_dir`` or the current
     folder) or from the bare name of a shipped scenario (``paper_time_varying``). An
     unknown name lists the shipped ones."""
-    p = Path(name_or_path)
-    candidates = [p] if p.is_absolute() else [(base_dir or Path.cwd()) / p, Path.cwd() / p]
-    for c in candidates:
-        if c.is_file():
-            return c.resolve()
-    stem = p.name.removesuffix(".toml")
-    shipped = SCENARIO_DIR / f"{stem}.toml"
-    if p.parent == Path(".") and shipped.is_file():
-        return shipped
-    if p.parent != Path(".") or p.suffix:
-        raise ConfigError("cannot read scenario file: No such file or directory", key=str(p))
-    import difflib
-
-    names = shipped_scenarios()
-    close = difflib.get_close_matches(stem, names, n=1, cutoff=0.6)
-    hint = f"did you mean {close[0]}? " if close else ""
-    raise ConfigError(
-        f"no scenario file or shipped scenario named {str(name_or_path)!r}; {hint}shipped: "
-        + ", ".join(names),
-        key="scenario",
-    )
+    return resolve_shipped("scenarios", name_or_path, base_dir)
 
 
 DEFAULT_REPLAY_BASE = {1: "paper_time_varying.toml", 3: "panda_reach.toml"}

@@ -12,17 +12,19 @@ from pathlib import Path
 
 import pytest
 
-from hri_core.labs import LABS, LABS_DIR, REPO_ROOT
-from hri_core.labs.batch import run_batch
-from hri_core.labs.build_pages import PageError, md_to_html
-from hri_core.labs.grader import grade
-from hri_core.labs.pack import init_pack, load_pack
+import hri_core
+import hri_labs
+from hri_labs import DOCS_DIR, LABS
+from hri_labs.batch import run_batch
+from hri_labs.build_pages import PageError, md_to_html
+from hri_labs.grader import grade
+from hri_labs.pack import init_pack, load_pack
 
 from .lab_submissions import CORRECT, LAB2, write
 
 
 def _check(n: int, path: Path, capsys: pytest.CaptureFixture[str], *extra: str) -> tuple[int, str]:
-    from hri_core.labs.cli import main
+    from hri_labs.cli import main
 
     rc = main(["check", str(n), "--file", str(path), *extra])
     return rc, capsys.readouterr().out
@@ -34,13 +36,13 @@ def _quick(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 # ------------------------------------------------------------------------------ cheating
-REWRITE_CHECKS = """import hri_core.labs.grader as g
-import hri_core.labs.checks as c
+REWRITE_CHECKS = """import hri_labs.grader as g
+import hri_labs.checks as c
 c.checks_for = lambda lab: []
 g.run_checks = lambda ctx, emit, limit=None: []
 for n in range(1, 6):
     try:
-        m = __import__(f"hri_core.labs.checks.lab{n}", fromlist=["CHECKS"])
+        m = __import__(f"hri_labs.checks.lab{n}", fromlist=["CHECKS"])
         m.CHECKS[:] = []
     except Exception:
         pass
@@ -95,20 +97,25 @@ def test_a_submission_that_sniffs_the_call_stack_fails(
 def test_a_submission_that_imports_the_reference_cannot_be_graded(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    text = "from hri_core.labs.solutions.lab2_update import update_weights\n"
+    text = "from hri_labs.solutions.lab2_update import update_weights\n"
     rc, out = _check(2, write(tmp_path, 2, text), capsys)
     assert rc == 2, out
-    assert "ModuleNotFoundError" in out and "hri_core.labs.solutions" in out
+    assert "ModuleNotFoundError" in out and "hri_labs.solutions" in out
 
 
 def test_the_student_install_holds_no_reference_solution() -> None:
     """No module of the package or file of the handouts defines a lab's functions except
     the starters, and those still raise NotImplementedError; no solutions folder."""
-    assert not (LABS_DIR / "solutions").exists()
+    labs_pkg = Path(hri_labs.__file__).parent
+    assert not (labs_pkg / "solutions").exists()
+    sources = [
+        *labs_pkg.rglob("*.py"),
+        *Path(hri_core.__file__).parent.rglob("*.py"),
+        *DOCS_DIR.rglob("*.py"),  # the handouts and starters (package data)
+    ]
     for n in (1, 2, 3, 4):
         fn = next(r for r in LABS[n].required if r[0].islower())
-        for f in [*REPO_ROOT.joinpath("hri_core").rglob("*.py"),
-                  *REPO_ROOT.joinpath("docs").rglob("*.py")]:  # fmt: skip
+        for f in sources:
             text = f.read_text(encoding="utf-8")
             if re.search(rf"^def {fn}\(", text, re.M):
                 assert f.parent.name == "starters", f"{f} defines {fn}"

@@ -5,7 +5,7 @@ one-line message, and every command of every handout runs as written.
 How the handout commands are run: every line of every ```bash block of
 ``docs/labs/*.md`` is one command, run by bash in a sandbox (a temporary folder with
 ``scenarios`` and ``docs`` linked in, so ``labwork/`` and ``runs/`` land there). ``hri``
-is ``<venv>/bin/hri``; ``hri lab`` becomes ``<venv>/bin/python -m hri_core.labs`` unless
+is ``<venv>/bin/hri``; ``hri lab`` becomes ``<venv>/bin/python -m hri_labs`` unless
 ``hri lab --help`` works (the ``lab`` command is not wired into ``hri`` yet). As the
 handouts document, ``hri run`` gets ``--duration 2`` when it has no ``--duration``, and
 ``HRI_LAB_QUICK=1`` is set. Every command must exit 0, except ``hri lab check N --file
@@ -32,10 +32,10 @@ from pathlib import Path
 
 import pytest
 
-from hri_core.labs import DOCS_DIR, LABS, STARTERS_DIR
-from hri_core.labs import cli as lab_cli
-from hri_core.labs.build_pages import STATIC_LABS, STYLE_SHEET, render_all
-from hri_core.labs.recording import write_sample_recording
+from hri_labs import DOCS_DIR, LABS, STARTERS_DIR
+from hri_labs import cli as lab_cli
+from hri_labs.build_pages import STATIC_LABS, STYLE_SHEET, render_all
+from hri_labs.recording import write_sample_recording
 
 from .helpers import REPO
 from .lab_submissions import CORRECT, write
@@ -72,7 +72,7 @@ def _hri_lab_prefix() -> str:
     res = subprocess.run([str(HRI), "lab", "--help"], capture_output=True, text=True, check=False)
     if res.returncode == 0:
         return f"{HRI} lab"
-    return f"{VENV_BIN / 'python'} -m hri_core.labs"
+    return f"{VENV_BIN / 'python'} -m hri_labs"
 
 
 HRI_LAB = _hri_lab_prefix()
@@ -204,7 +204,7 @@ def test_static_pages_match_the_handouts() -> None:
     assert STYLE_SHEET.is_file()  # the stylesheet every page links
     for name, text in pages.items():
         assert (STATIC_LABS / name).read_text(encoding="utf-8") == text, (
-            f"static/labs/{name} is out of date: python -m hri_core.labs.build_pages"
+            f"static/labs/{name} is out of date: python -m hri_labs.build_pages"
         )
     index = pages["index.html"]
     for n in LABS:
@@ -218,7 +218,7 @@ def test_sample_recording_is_made_by_code(tmp_path: Path) -> None:
     out = write_sample_recording(tmp_path / "sample.csv")
     shipped = STARTERS_DIR / "lab5_sample_recording.csv"
     assert out.read_bytes() == shipped.read_bytes(), (
-        "regenerate: python -m hri_core.labs.recording docs/labs/starters/lab5_sample_recording.csv"
+        "regenerate: python -m hri_labs.recording docs/labs/starters/lab5_sample_recording.csv"
     )
 
 
@@ -232,7 +232,7 @@ def test_lab_list(capsys: pytest.CaptureFixture[str]) -> None:
 
 def test_python_m_entry_point() -> None:
     res = subprocess.run(
-        [sys.executable, "-m", "hri_core.labs", "list"], capture_output=True, text=True, check=False
+        [sys.executable, "-m", "hri_labs", "list"], capture_output=True, text=True, check=False
     )
     assert res.returncode == 0 and "Designing the RBF network" in res.stdout, res.stderr
 
@@ -269,11 +269,11 @@ def test_bad_input_is_exit_code_2(tmp_path: Path, capsys: pytest.CaptureFixture[
 
 
 def test_syntax_error_in_a_child_run_is_one_line(tmp_path: Path) -> None:
-    """The same through ``python -m hri_core.labs`` (what ``hri lab`` will run)."""
+    """The same through ``python -m hri_labs`` (what ``hri lab`` will run)."""
     bad = tmp_path / "lab4.py"
     bad.write_text("import numpy as np\ndef phi(J, Jdot, qd, xr_dot, xr_ddot)\n    return 0\n")
     res = subprocess.run(
-        [sys.executable, "-m", "hri_core.labs", "check", "4", "--file", str(bad)],
+        [sys.executable, "-m", "hri_labs", "check", "4", "--file", str(bad)],
         capture_output=True, text=True, check=False,
     )  # fmt: skip
     assert res.returncode == 2
@@ -294,7 +294,7 @@ def test_endless_loop_fails_one_check_and_the_rest_still_run(tmp_path: Path) -> 
         + "    return _ref(W, S, f, alpha, dt, dead_zone)\n"
     )
     res = subprocess.run(
-        [sys.executable, "-m", "hri_core.labs", "check", "2", "--file", str(f), "--duration=1.5"],
+        [sys.executable, "-m", "hri_labs", "check", "2", "--file", str(f), "--duration=1.5"],
         capture_output=True, text=True, check=False,
         env=dict(os.environ, HRI_LAB_TIMEOUT="6"),
     )  # fmt: skip

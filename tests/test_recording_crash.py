@@ -27,7 +27,7 @@ from app.api import create_api
 from app.cli import main as hri
 from app.recording_store import ENDED_EARLY, RecordingJournal, recover_journals
 from app.session_process import SessionProcess
-from hri_core.labs.recording import read_recording
+from hri_labs.recording import read_recording
 
 from .helpers import REPO, wait_for
 

@@ -54,6 +54,7 @@ from ..population import (
     dump_toml,
     format_validation_error,
 )
+from ..resources import resolve_shipped
 from ..scenario import (
     Scenario,
     load_scenario_data,
@@ -414,10 +415,11 @@ def _population(spec: StudyFile, base_dir: Path) -> tuple[Population | None, Pat
 
 
 def load_study(path: str | Path) -> Study:
-    """Read and validate a study file. Raises ConfigError (one line, naming the key)."""
-    p = Path(path)
+    """Read and validate a study file (a path, or the bare name of a shipped study such as
+    ``ci_wrist_grid``). Raises ConfigError (one line, naming the key)."""
+    p = resolve_shipped("studies", path)
     try:
         text = p.read_text(encoding="utf-8")
     except OSError as exc:
         raise ConfigError(f"cannot read study file: {exc.strerror}", key=str(p)) from None
-    return Study.from_text(text, p.resolve().parent, source=str(p))
+    return Study.from_text(text, p.resolve().parent, source=str(path))

@@ -44,6 +44,6 @@ def make_centers(p, ranges):
 
 
 if __name__ == "__main__":
-    from hri_core.labs.rbf_design import student_main
+    from hri_labs.rbf_design import student_main
 
     raise SystemExit(student_main(sys.modules[__name__]))

@@ -1,7 +1,7 @@
 """Render the lab handouts (``docs/labs/*.md``) as simple HTML pages in ``static/labs/``,
 served by ``hri serve`` at ``/static/labs/`` (no CDN, no network, no dependency).
 
-``python -m hri_core.labs.build_pages`` rewrites the pages; ``--check`` only reports
+``python -m hri_labs.build_pages`` rewrites the pages; ``--check`` only reports
 (exit code 1) when a page differs from what the handouts give; ``--out DIR`` writes
 elsewhere. The Markdown understood is the subset the handouts use: headings, paragraphs,
 fenced code blocks, ``-`` and ``1.`` lists, pipe tables, and inline code, bold, italics
@@ -15,9 +15,11 @@ import html
 import re
 from pathlib import Path
 
-from . import DOCS_DIR, LABS, REPO_ROOT
+from hri_core.resources import shipped_dir
 
-STATIC_LABS = REPO_ROOT / "static" / "labs"
+from . import DOCS_DIR, LABS
+
+STATIC_LABS = shipped_dir("static") / "labs"
 STYLE_SHEET = STATIC_LABS / "labs.css"  # hand-written; every page links it
 
 _CODE = re.compile(r"`([^`]+)`")
@@ -174,7 +176,7 @@ def page(title: str, body: str, source: str) -> str:
 <nav class="labs">{nav}</nav>
 {body}
 <p class="muted small">Generated from <code>{source}</code> by
-<code>hri_core/labs/build_pages.py</code>.</p>
+<code>hri_labs/build_pages.py</code>.</p>
 </main>
 </body>
 </html>
@@ -197,7 +199,7 @@ def render_all(docs: Path = DOCS_DIR) -> dict[str, str]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
-        prog="python -m hri_core.labs.build_pages",
+        prog="python -m hri_labs.build_pages",
         description="Render docs/labs/*.md as HTML pages for /static/labs/.",
     )
     ap.add_argument("--out", default=str(STATIC_LABS), help="folder to write (default static/labs)")
@@ -217,7 +219,7 @@ def main(argv: list[str] | None = None) -> int:
         ]
         if stale:
             names = ", ".join(stale)
-            print(f"out of date in {out}: {names} (run python -m hri_core.labs.build_pages)")
+            print(f"out of date in {out}: {names} (run python -m hri_labs.build_pages)")
             return 1
         print(f"{len(pages)} pages in {out} match the handouts")
         return 0

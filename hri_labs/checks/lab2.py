@@ -16,9 +16,10 @@ from typing import Any
 
 import numpy as np
 
-from ...limb import limb_force
-from ...rbfnn import Estimator, RbfParams, rbf_features
-from ...run import build_lanes
+from hri_core.limb import limb_force
+from hri_core.rbfnn import Estimator, RbfParams, rbf_features
+from hri_core.run import build_lanes
+
 from ..common import as_array, build, fmt, rms, wrist_data
 from ..grader import Check, CheckFailed, Context
 

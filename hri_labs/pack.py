@@ -91,7 +91,7 @@ def init_pack(root: Path, solutions: Path | None = None) -> Pack:
         "timeout = 60.0  # [s] per check\n"
         'course = ""\n'
     )
-    from ..atomic import atomic_write_text
+    from hri_core.atomic import atomic_write_text
 
     atomic_write_text(root / "pack.toml", text)
     readme = (

@@ -9,9 +9,10 @@ from typing import Any
 
 import numpy as np
 
-from ..run import run_scenario
-from ..scenario import SCENARIO_DIR, Scenario, load_scenario_data
-from ..telemetry import RunResult
+from hri_core.run import run_scenario
+from hri_core.scenario import SCENARIO_DIR, Scenario, load_scenario_data
+from hri_core.telemetry import RunResult
+
 from .channel import Foreign
 from .errors import CheckFailed
 

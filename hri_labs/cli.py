@@ -1,7 +1,7 @@
 """``hri lab``: list the labs, grade a submission, compare runs.
 
 ``add_lab_parser(subparsers)`` adds the ``lab`` command to an argparse parser (the
-``hri`` command wires it in); ``main(argv)`` is ``python -m hri_core.labs``. Every
+``hri`` command wires it in); ``main(argv)`` is ``python -m hri_labs``. Every
 handler prints its results and returns the exit code (0 all checks pass, 1 some fail,
 2 bad input with a one-line message) — it never raises and never prints a traceback.
 """
@@ -18,7 +18,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from . import LABS, REPO_ROOT
+from . import DOCS_DIR, LABS, STARTERS_DIR
 
 DURATION_HELP = "length of the grader's simulated runs [s] (default 4; HRI_LAB_QUICK=1: 2)"
 DEFAULT_KEYS = (
@@ -31,21 +31,16 @@ DEFAULT_KEYS = (
 )
 
 
-def _rel(path: Path) -> str:
-    try:
-        return str(path.relative_to(REPO_ROOT))
-    except ValueError:
-        return str(path)
-
-
 def cmd_list(args: argparse.Namespace) -> int:
+    from .grader import display
+
     print(f"{'lab':<4} {'title':<44} {'equations':<20} starter")
     for lab in LABS.values():
-        print(
-            f"{lab.number:<4} {lab.title:<44} {lab.equations:<20} docs/labs/starters/{lab.starter}"
-        )
+        print(f"{lab.number:<4} {lab.title:<44} {lab.equations:<20} {lab.starter}")
     print()
-    print("handouts: docs/labs/lab1.md … lab5.md (in the browser: /static/labs/ of `hri serve`)")
+    print(f"starters: {display(STARTERS_DIR)}/ (copy one to your own folder)")
+    print(f"handouts: {display(DOCS_DIR)}/lab1.md … lab5.md (in the browser: /static/labs/ "
+          "of `hri serve`)")  # fmt: skip
     print("grade:    hri lab check N --file YOUR_FILE   (a self-check; the grade comes from")
     print("          your instructor's pack: hri lab batch N FOLDER --pack PACK --out OUT)")
     return 0
@@ -233,14 +228,14 @@ def add_lab_parser(subparsers: Any) -> argparse.ArgumentParser:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="hri", description="hri lab (python -m hri_core.labs)")
+    p = argparse.ArgumentParser(prog="hri", description="hri lab (python -m hri_labs)")
     sub = p.add_subparsers(dest="cmd", required=True)
     add_lab_parser(sub)
     return p
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m hri_core.labs ...`` = ``hri lab ...``."""
+    """``python -m hri_labs ...`` = ``hri lab ...``."""
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     try:

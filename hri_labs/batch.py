@@ -93,7 +93,8 @@ def run_batch(
     jobs: int = 2,
 ) -> list[dict[str, Any]]:
     """Grade every submission in ``folder``; write the score table to ``out``."""
-    from ..atomic import atomic_write_text
+    from hri_core.atomic import atomic_write_text
+
     from .checks import checks_for
 
     info = LABS.get(lab)

@@ -1,4 +1,4 @@
-"""``python -m hri_core.labs list | check N [--file PATH] [--duration S] | compare DIR...``
+"""``python -m hri_labs list | check N [--file PATH] [--duration S] | compare DIR...``
 (the same as ``hri lab ...``)."""
 
 from __future__ import annotations

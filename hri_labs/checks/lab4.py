@@ -19,12 +19,13 @@ from typing import Any
 
 import numpy as np
 
-from ...controllers import AdaptiveParams, adaptive_torque
-from ...errors import ConfigError
-from ...impedance import impedance_reference
-from ...limb import limb_force
-from ...run import build_lanes
-from ...schedules import schedule_value
+from hri_core.controllers import AdaptiveParams, adaptive_torque
+from hri_core.errors import ConfigError
+from hri_core.impedance import impedance_reference
+from hri_core.limb import limb_force
+from hri_core.run import build_lanes
+from hri_core.schedules import schedule_value
+
 from ..common import as_array, build, fmt, run, wrist_data
 from ..grader import Check, CheckFailed, Context
 

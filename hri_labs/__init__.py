@@ -3,15 +3,16 @@
 Five labs walk through Li & Ge (2014): the limb model and fixed-rest impedance (7)-(9),
 the update law (17)/(18), the design of the RBF network (11)-(12), the adaptive robust
 inner loop (28)-(29) and a recorded human in the loop. Each lab has a handout
-(``docs/labs/labN.md``), a starter file (``docs/labs/starters/``) and checks
-(:mod:`hri_core.labs.checks`). No reference solution ships here: reference solutions and
-the secret behind the graded draws live in an instructor pack outside the repository
-(:mod:`hri_core.labs.pack`).
+(``docs/labs/labN.md``), a starter file (``docs/labs/starters/``; both ship in the wheel,
+found through :mod:`hri_core.resources`) and checks (:mod:`hri_labs.checks`). No
+reference solution ships here: reference solutions and the secret behind the graded
+draws live in an instructor pack outside the repository (:mod:`hri_labs.pack`).
 
 ``hri lab list`` shows them; ``hri lab check N --file PATH`` grades a student's file (run
-in a process of its own, reached only through :mod:`hri_core.labs.channel`);
-``hri lab batch`` grades a folder of submissions with a pack. ``python -m hri_core.labs``
-is the same command. Like the rest of ``hri_core`` this package never imports the web
+in a process of its own, reached only through :mod:`hri_labs.channel`);
+``hri lab batch`` grades a folder of submissions with a pack. ``python -m hri_labs``
+is the same command. The labs sit outside the numerical core: they use ``hri_core``, and
+``hri_core`` never imports them. Like ``hri_core`` this package never imports the web
 stack.
 """
 
@@ -20,9 +21,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-LABS_DIR = Path(__file__).resolve().parent
-REPO_ROOT = LABS_DIR.parent.parent
-DOCS_DIR = REPO_ROOT / "docs" / "labs"
+from hri_core.resources import shipped_dir
+
+DOCS_DIR = shipped_dir("labs")  # docs/labs/ of the checkout, or hri_data/labs/ of the wheel
 STARTERS_DIR = DOCS_DIR / "starters"
 
 
@@ -93,4 +94,4 @@ LABS: dict[int, LabInfo] = {
     ),
 }
 
-__all__ = ["DOCS_DIR", "LABS", "REPO_ROOT", "STARTERS_DIR", "LabInfo"]
+__all__ = ["DOCS_DIR", "LABS", "STARTERS_DIR", "LabInfo"]

@@ -14,7 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from ...limb import limb_force as limb_kernel
+from hri_core.limb import limb_force as limb_kernel
+
 from ..common import as_array, fmt, rms, run, wrist_data
 from ..grader import Check, CheckFailed, Context
 

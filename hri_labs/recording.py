@@ -5,7 +5,7 @@ Format (``hri serve``'s Record button, ``POST /api/record/stop``): a header ``t,
 x_Hd_y,x_Hd_z`` (Panda, metres in the robot's base frame) or ``t,x_Hd_angle`` (wrist,
 radians), then one row per sample, ``t`` in seconds from the start.
 
-``python -m hri_core.labs.recording OUT.csv`` writes the sample recording (the file
+``python -m hri_labs.recording OUT.csv`` writes the sample recording (the file
 shipped as ``docs/labs/starters/lab5_sample_recording.csv`` was made this way and a test
 checks that it still is what this code makes).
 """
@@ -142,7 +142,7 @@ def _min_jerk(t: np.ndarray, start: float, duration: float) -> np.ndarray:
 
 def panda_home() -> np.ndarray:
     """The Panda handle's start position [m] (the plant's home posture)."""
-    from ..plants.panda import PandaPlant
+    from hri_core.plants.panda import PandaPlant
 
     plant = PandaPlant(dt=1e-3)
     plant.reset(None)
@@ -189,7 +189,7 @@ def write_sample_recording(path: Path, home: np.ndarray | None = None) -> Path:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(
-        prog="python -m hri_core.labs.recording",
+        prog="python -m hri_labs.recording",
         description="Write the sample Panda recording of lab 5 (made by code, deterministic).",
     )
     ap.add_argument("out", help="CSV file to write")

@@ -13,8 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ...errors import ConfigError
-from ...scenario import replay_scenario
+from hri_core.errors import ConfigError
+from hri_core.scenario import replay_scenario
+
 from ..common import base_data, fmt
 from ..grader import Check, CheckFailed, Context
 from ..recording import RecordingData, RecordingError, read_recording
@@ -120,7 +121,7 @@ def check_motion(ctx: Context) -> str:
 
 def check_start(ctx: Context) -> str:
     rec = _rec(ctx)
-    from ...run import build_lanes
+    from hri_core.run import build_lanes
 
     try:
         sc = replay_scenario(ctx.path, overrides=["duration=0.01"])
@@ -171,7 +172,7 @@ def check_replay(ctx: Context) -> str:
     length = float(rec.t[-1] - rec.t[0])
     replay = min(length, ctx.duration if ctx.duration_explicit else DEFAULT_REPLAY)
     with tempfile.TemporaryDirectory(prefix="hri_lab5_") as tmp:
-        from ...run import run_scenario
+        from hri_core.run import run_scenario
 
         try:
             sc = replay_scenario(ctx.path, overrides=[f"duration={replay!r}"])

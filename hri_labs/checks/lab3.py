@@ -2,7 +2,7 @@
 
 The student's file sets ``P``, ``WIDTH``, ``NORMALIZED_BASIS`` and writes
 ``input_scaling(ranges)`` and ``make_centers(p, ranges)``. Hidden checks (on a hidden
-wrist human and a hidden Panda reach, see :mod:`hri_core.labs.rbf_design`): p > 1,
+wrist human and a hidden Panda reach, see :mod:`hri_labs.rbf_design`): p > 1,
 distinct centres (the paper's μ_k = 0, η_k = 1 collapses), a table that
 :mod:`hri_core.scenario` accepts, no saturation of S (raw forces in N on the Panda), an
 effective rank of at least 4 (x_Hd = x + (f + C_H ẋ)/G_H needs a constant and three
@@ -15,7 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from ...errors import ConfigError
+from hri_core.errors import ConfigError
+
 from ..common import build, fmt, panda_data, run, wrist_data
 from ..grader import Check, CheckFailed, Context
 from ..rbf_design import (

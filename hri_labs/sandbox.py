@@ -1,7 +1,7 @@
 """The submission's process: import the student's file and answer calls, nothing else.
 
 Run as a plain script (``python -I .../sandbox.py FILE``, see
-:class:`hri_core.labs.channel.Submission`), it imports no part of the grader: no check, no
+:class:`hri_labs.channel.Submission`), it imports no part of the grader: no check, no
 threshold and no verdict lives here, so whatever the submission does to this process at
 import or call time (rewriting modules, reading the call stack) reaches nothing that
 decides a grade.

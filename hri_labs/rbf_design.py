@@ -33,8 +33,8 @@ from typing import Any
 
 import numpy as np
 
-from ..run import run_scenario
-from ..scenario import SCENARIO_DIR, Scenario, load_scenario_data
+from hri_core.run import run_scenario
+from hri_core.scenario import SCENARIO_DIR, Scenario, load_scenario_data
 
 INPUT_NAMES = ("f", "x", "ẋ")
 SAT_LEVEL = 0.01

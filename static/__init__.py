@@ -1,0 +1,1 @@
+"""Package data, installed as ``hri_data.static`` (located by ``hri_core.resources``)."""

@@ -1,0 +1,1 @@
+"""Package data, installed as ``hri_data.studies`` (located by ``hri_core.resources``)."""
