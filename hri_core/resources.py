@@ -22,7 +22,7 @@ from .errors import ConfigError, HriError
 
 Kind = Literal["scenarios", "populations", "studies", "static", "labs"]
 
-PACKAGES: dict[str, str] = {
+PACKAGES: dict[Kind, str] = {
     "scenarios": "hri_data.scenarios",  # scenarios/*.toml
     "populations": "hri_data.populations",  # populations/*.toml
     "studies": "hri_data.studies",  # studies/*.toml

@@ -11,8 +11,8 @@ handouts document, ``hri run`` gets ``--duration 2`` when it has no ``--duration
 ``HRI_LAB_QUICK=1`` is set. Every command must exit 0, except ``hri lab check N --file
 labwork/...`` on the copied, unfinished starter, which may exit 1 (never with a
 traceback). Lines marked ``# browser`` need ``hri serve``: :func:`test_browser_commands`
-starts it (default ports 8000/8080, stopped again by its pid) and runs them; it skips,
-with the reason, when the server cannot start.
+starts it (default ports 8000/8080, stopped again by its pid) and runs them; when the
+server cannot start it skips with the reason, or fails in CI (``CI=true``).
 """
 
 from __future__ import annotations
@@ -152,6 +152,7 @@ def handout_runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
 
 
 # ------------------------------------------------------------------------------ handouts
+@pytest.mark.slow
 @pytest.mark.parametrize("name", HANDOUTS)
 def test_handout_commands_run_as_written(name: str, handout_runs: dict[str, object]) -> None:
     runs = handout_runs[name]
@@ -176,6 +177,7 @@ def test_grader_accepts_correct_submissions(
     assert "FAIL" not in out
 
 
+@pytest.mark.slow
 def test_grader_accepts_the_sample_recording(handout_runs: dict[str, object]) -> None:
     """docs/labs/README.md's instructor block grades lab 5's generated sample recording
     with a fresh pack: a graded verdict."""
@@ -537,12 +539,16 @@ def run_browser_commands(root: Path) -> list[Ran] | str:
     return ran
 
 
+@pytest.mark.slow
 def test_browser_commands(handout_runs: dict[str, object]) -> None:
     """The handouts' ``# browser`` lines ran against a live ``hri serve`` (see
-    :func:`run_browser_commands`), which also serves the lab pages; skipped, with the
-    reason, if it could not start."""
+    :func:`run_browser_commands`), which also serves the lab pages. If the server could
+    not start this is skipped, with the reason, on a developer's machine, and fails in
+    CI (``CI=true``), where nothing may hide it."""
     runs = handout_runs["browser"]
     if isinstance(runs, str):
+        if os.environ.get("CI", "").lower() in ("1", "true", "yes"):
+            pytest.fail(f"CI=true: the labs' server must start: {runs}")
         pytest.skip(runs)
     assert isinstance(runs, list) and runs
     for r in runs:

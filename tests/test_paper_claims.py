@@ -18,6 +18,8 @@ from hri_core.scenario import load_scenario
 
 from .helpers import SCENARIOS
 
+pytestmark = pytest.mark.slow  # closed-loop runs of the paper's scenarios
+
 C_D = 0.8  # [N·m·s/rad] paper, Section V
 
 

@@ -10,7 +10,11 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 from .helpers import REPO
+
+pytestmark = pytest.mark.slow
 
 
 def test_soak_60_s() -> None:
