@@ -230,6 +230,10 @@ def test_lab_list(capsys: pytest.CaptureFixture[str]) -> None:
     out = capsys.readouterr().out
     for n, info in LABS.items():
         assert f"{n}    {info.title}" in out
+    folder = re.search(r"^starters: (\S+)/ ", out, re.M)
+    assert folder, out  # where the starters are: the checkout's or the installed ones
+    for info in LABS.values():
+        assert (Path(folder.group(1)) / info.starter).is_file(), info.starter
 
 
 def test_python_m_entry_point() -> None:
