@@ -1,6 +1,7 @@
 """The core library stays free of the web stack: ``hri_core`` never imports viser,
 FastAPI, uvicorn or Starlette (the app layer does), so headless runs and the teaching
-labs need none of them."""
+labs need none of them. The labs (``hri_labs``) sit outside the core: the core imports
+neither them nor the app, and the labs do not import the web stack either."""
 
 from __future__ import annotations
 
@@ -10,9 +11,11 @@ import sys
 from pathlib import Path
 
 import hri_core
+import hri_labs
 
 FORBIDDEN = frozenset({"viser", "fastapi", "uvicorn", "starlette"})
 CORE = Path(hri_core.__file__).resolve().parent
+LABS = Path(hri_labs.__file__).resolve().parent
 
 
 def _imported_roots(tree: ast.AST) -> set[str]:
@@ -51,6 +54,26 @@ def test_no_web_stack_imports_in_core_sources() -> None:
         if bad:
             offenders[str(path.relative_to(CORE))] = sorted(bad)
     assert not offenders, f"hri_core imports the web stack: {offenders}"
+
+
+def test_the_core_imports_neither_the_labs_nor_the_app() -> None:
+    offenders = {}
+    for path in sorted(CORE.rglob("*.py")):
+        bad = _imported_roots(ast.parse(path.read_text(), filename=str(path))) & {"hri_labs", "app"}
+        if bad:
+            offenders[str(path.relative_to(CORE))] = sorted(bad)
+    assert not offenders, f"hri_core imports the layers above it: {offenders}"
+
+
+def test_the_labs_import_no_web_stack() -> None:
+    files = sorted(LABS.rglob("*.py"))
+    assert len(files) >= 10
+    offenders = {}
+    for path in files:
+        bad = _imported_roots(ast.parse(path.read_text(), filename=str(path)))
+        if bad & (FORBIDDEN | {"app"}):
+            offenders[str(path.relative_to(LABS))] = sorted(bad & (FORBIDDEN | {"app"}))
+    assert not offenders, f"hri_labs imports the web layer: {offenders}"
 
 
 def test_importing_the_lane_loads_no_web_stack() -> None:

@@ -1,11 +1,9 @@
 """Packaging facts that the slow wheel test (tests/test_wheel.py) would only find late:
 every code package is listed in ``pyproject.toml``, every shipped file matches a
-package-data pattern, data is found through ``hri_core.resources`` alone, and the core
-never imports the labs."""
+package-data pattern, and data is found through ``hri_core.resources`` alone."""
 
 from __future__ import annotations
 
-import ast
 import fnmatch
 import re
 import tomllib
@@ -79,25 +77,6 @@ def test_bare_names_and_paths_resolve() -> None:
         resolve_shipped("scenarios", "nowhere/paper_time_varying.toml")
     with pytest.raises(HriError, match="no shipped folder 'recipes'"):
         shipped_dir("recipes")  # type: ignore[arg-type]
-
-
-def _imports(path: Path) -> set[str]:
-    tree = ast.parse(path.read_text(encoding="utf-8"))
-    out: set[str] = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Import):
-            out |= {a.name for a in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            out.add(node.module)
-    return out
-
-
-def test_the_core_never_imports_the_labs_or_the_app() -> None:
-    bad = {
-        str(f.relative_to(REPO)): sorted(m for m in _imports(f) if m.split(".")[0] in CODE[1:])
-        for f in (REPO / "hri_core").rglob("*.py")
-    }
-    assert {f: m for f, m in bad.items() if m} == {}
 
 
 def test_no_source_builds_a_path_into_the_checkout() -> None:
