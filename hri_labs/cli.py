@@ -1,4 +1,4 @@
-"""``hri lab``: list the labs, grade a submission, compare runs.
+"""``hri lab``: list the labs, copy a starter, grade a submission, compare runs.
 
 ``add_lab_parser(subparsers)`` adds the ``lab`` command to an argparse parser (the
 ``hri`` command wires it in); ``main(argv)`` is ``python -m hri_labs``. Every
@@ -38,11 +38,35 @@ def cmd_list(args: argparse.Namespace) -> int:
     for lab in LABS.values():
         print(f"{lab.number:<4} {lab.title:<44} {lab.equations:<20} {lab.starter}")
     print()
-    print(f"starters: {display(STARTERS_DIR)}/ (copy one to your own folder)")
+    print(f"starters: {display(STARTERS_DIR)}/ (hri lab start N copies lab N's into this folder)")
     print(f"handouts: {display(DOCS_DIR)}/lab1.md … lab5.md (in the browser: /static/labs/ "
           "of `hri serve`)")  # fmt: skip
     print("grade:    hri lab check N --file YOUR_FILE   (a self-check; the grade comes from")
     print("          your instructor's pack: hri lab batch N FOLDER --pack PACK --out OUT)")
+    return 0
+
+
+def cmd_start(args: argparse.Namespace) -> int:
+    """Copy lab N's starter files (``labN_*`` of the starters folder) into a folder of
+    the student's; an existing file is never overwritten."""
+    from hri_core.atomic import atomic_write_text
+
+    from .grader import display
+
+    if args.n not in LABS:
+        print(f"error: no lab {args.n}; the labs are {', '.join(map(str, LABS))} (hri lab list)")
+        return 2
+    out = Path(args.dir)
+    files = sorted(STARTERS_DIR.glob(f"lab{args.n}_*"))
+    taken = [display(out / f.name) for f in files if (out / f.name).exists()]
+    if taken:
+        print(f"error: {', '.join(taken)} already exists (not overwritten; --dir elsewhere)")
+        return 2
+    for f in files:
+        atomic_write_text(out / f.name, f.read_text(encoding="utf-8"))
+        print(f"wrote {display(out / f.name)}")
+    starter = display(out / LABS[args.n].starter)
+    print(f"next: edit {starter}, then hri lab check {args.n} --file {starter}")
     return 0
 
 
@@ -174,10 +198,14 @@ def add_lab_parser(subparsers: Any) -> argparse.ArgumentParser:
         description="Teaching labs for Li & Ge (2014) with an autograder (docs/labs/).",
     )
     sub = lab.add_subparsers(
-        dest="lab_cmd", required=True, metavar="{list,check,batch,pack,compare}"
+        dest="lab_cmd", required=True, metavar="{list,start,check,batch,pack,compare}"
     )
     ls = sub.add_parser("list", help="the labs, their handouts and starter files")
     ls.set_defaults(fn=_quiet_pipe(cmd_list))
+    sa = sub.add_parser("start", help="copy lab N's starter files into a folder of yours")
+    sa.add_argument("n", type=int, metavar="N", help="lab number (1-5)")
+    sa.add_argument("--dir", default=".", metavar="DIR", help="where (default: this folder)")
+    sa.set_defaults(fn=_quiet_pipe(cmd_start))
     ck = sub.add_parser(
         "check",
         help="check a lab: your file with --file (with --pack: graded)",

@@ -236,6 +236,24 @@ def test_lab_list(capsys: pytest.CaptureFixture[str]) -> None:
         assert (Path(folder.group(1)) / info.starter).is_file(), info.starter
 
 
+def test_lab_start_copies_the_starters_and_never_overwrites(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert lab("start", "4", "--dir", str(tmp_path / "mine")) == 0
+    out = capsys.readouterr().out
+    copied = sorted(p.name for p in (tmp_path / "mine").iterdir())
+    assert copied == ["lab4_phi.py", "lab4_wrist_robust.toml"], out
+    for name in copied:
+        assert (tmp_path / "mine" / name).read_bytes() == (STARTERS_DIR / name).read_bytes()
+    assert "hri lab check 4 --file" in out
+    (tmp_path / "mine" / "lab4_phi.py").write_text("# my work\n", encoding="utf-8")
+    assert lab("start", "4", "--dir", str(tmp_path / "mine")) == 2
+    assert "already exists (not overwritten" in capsys.readouterr().out
+    assert (tmp_path / "mine" / "lab4_phi.py").read_text(encoding="utf-8") == "# my work\n"
+    assert lab("start", "9") == 2
+    assert "error: no lab 9" in capsys.readouterr().out
+
+
 def test_python_m_entry_point() -> None:
     res = subprocess.run(
         [sys.executable, "-m", "hri_labs", "list"], capture_output=True, text=True, check=False

@@ -3,7 +3,7 @@
 Builds the wheel from a copy of the sources, installs it into a fresh venv in a temporary
 folder (dependencies from the package index and pip's cache; nothing of the checkout's
 venv), and there, with the working folder outside the checkout and no ``PYTHONPATH``, runs
-``hri run paper_time_varying``, ``hri lab list``, ``hri lab check 2`` and an ``hri serve``
+``hri run paper_time_varying``, ``hri lab list``/``start``/``check 2`` and an ``hri serve``
 start-up answered on ``/api/health`` (127.0.0.1, free ports, stopped after). It also
 reads the wheel: the shipped data is in it, the instructor's reference solutions are not.
 
@@ -160,14 +160,16 @@ def test_the_wheel_works_in_a_fresh_venv_outside_the_checkout(
     )
     times["hri run"] = time.monotonic() - t0
 
-    # 4. the labs: list, and a correct lab-2 submission passes every check
+    # 4. the labs: list, start (copy a starter), and a correct lab-2 submission passes
     t0 = time.monotonic()
     r = _run([hri, "lab", "list"], work, env)
     assert r.returncode == 0, r.stdout + r.stderr
     starters = re.search(r"^starters: (\S+)/", r.stdout, re.M)
     assert starters, r.stdout
     assert (Path(starters.group(1)) / "lab2_update.py").is_file()
-    (work / "lab2.py").write_text(LAB2, encoding="utf-8")
+    r = _run([hri, "lab", "start", "2"], work, env)
+    assert r.returncode == 0 and (work / "lab2_update.py").is_file(), r.stdout + r.stderr
+    (work / "lab2.py").write_text(LAB2, encoding="utf-8")  # the finished work
     r = _run([hri, "lab", "check", "2", "--file", "lab2.py"], work, env)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "lab 2: all" in r.stdout and "checks passed" in r.stdout, r.stdout
