@@ -20,6 +20,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import time
 import urllib.request
 import zipfile
@@ -90,13 +91,24 @@ def _check_wheel_contents(wheel: Path) -> None:
                     assert "NotImplementedError" in text or "TODO" in text, n
 
 
-def test_the_wheel_works_in_a_fresh_venv_outside_the_checkout(
-    tmp_path_factory: pytest.TempPathFactory,
-) -> None:
-    tmp = tmp_path_factory.mktemp("wheel")
-    assert REPO not in tmp.parents, "the temporary folder must be outside the checkout"
-    times: dict[str, float] = {}
+def test_the_wheel_works_in_a_fresh_venv_outside_the_checkout() -> None:
+    # removed at the end (the venv is ~1.6 GB; pytest's tmp_path would keep three)
     t_all = time.monotonic()
+    times: dict[str, float] = {}
+    with tempfile.TemporaryDirectory(prefix="hri_wheel_", ignore_cleanup_errors=True) as d:
+        _build_install_and_run(Path(d).resolve(), times)
+        t0 = time.monotonic()
+    times["clean up"] = time.monotonic() - t0
+    total = time.monotonic() - t_all
+    print(
+        "\nwheel test: "
+        + ", ".join(f"{k} {v:.1f} s" for k, v in times.items())
+        + f"; total {total:.1f} s"
+    )
+
+
+def _build_install_and_run(tmp: Path, times: dict[str, float]) -> None:
+    assert not tmp.is_relative_to(REPO), "the temporary folder must be outside the checkout"
 
     # 1. build the wheel from a copy of the sources (a stale build/ can never leak in)
     t0 = time.monotonic()
@@ -218,10 +230,3 @@ def test_the_wheel_works_in_a_fresh_venv_outside_the_checkout(
             proc.wait(timeout=10)
         log.close()
     times["hri serve"] = time.monotonic() - t0
-
-    total = time.monotonic() - t_all
-    print(
-        "\nwheel test: "
-        + ", ".join(f"{k} {v:.1f} s" for k, v in times.items())
-        + f"; total {total:.1f} s"
-    )
