@@ -62,8 +62,9 @@ from hri_core.run import axis_names
 from .api_docs import install_offline_docs
 from .guard import AUTH_HELP, COOKIE, MAX_IN_FLIGHT, Guard, token_ok
 from .live_params import LiveParams, ParamsUpdate
+from .live_protocol import LiveSessionLike, PlayStarted, StatsSnapshot
+from .live_reader import HandleBusy
 from .recording_store import list_recordings
-from .session import HandleBusy, LiveSession
 from .snapshot import LATEST_MAX_AGE_S, METRICS_MAX_AGE_S, StateSnapshots
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
@@ -337,8 +338,8 @@ def _validation_detail(errors: list[Any]) -> str:
 
 # ---------------------------------------------------------------------------- app
 def create_api(
-    session: LiveSession,
-    stats: Callable[[], dict[str, Any]] | None = None,
+    session: LiveSessionLike,
+    stats: Callable[[], StatsSnapshot] | None = None,
     viser_url: str | None = None,
     static_dir: Path = STATIC_DIR,
     token: str | None = None,
@@ -544,7 +545,7 @@ def create_api(
     @app.get("/api/handle/lock", tags=["state"])
     def get_handle_lock() -> dict[str, Any]:
         """Who is driving the handle right now."""
-        return session.handle_lock()
+        return dict(session.handle_lock())  # a plain dict: the OpenAPI schema stays as it was
 
     @app.post("/api/handle/release", tags=["control"], dependencies=control)
     def release_handle(owner: str) -> dict[str, Any]:
@@ -581,7 +582,7 @@ def create_api(
         response_model=PlayOut,
         responses={404: {"description": _ERR_DESC[404]}, 401: {"description": _ERR_DESC[401]}},
     )
-    def play(name: str) -> dict[str, Any]:
+    def play(name: str) -> PlayStarted:
         """Autoplay: the scenario's intention x_Hd(t) drives the handle (switches robot
         if the scenario needs the other one; restarts both lanes at rest)."""
         known = session.scenario_names()
@@ -719,7 +720,9 @@ def create_api(
         seq = 0
         try:
             while not reader.done():
-                text = snapshots.peek() or await run_in_threadpool(snapshots.get)
+                text = snapshots.peek()
+                if text is None:
+                    text = await run_in_threadpool(snapshots.get)
                 try:  # the shared document with this subscriber's seq spliced in
                     await asyncio.wait_for(
                         ws.send_text(f'{text[:-1]},"seq":{seq}}}'), WS_SEND_TIMEOUT_S
@@ -752,9 +755,9 @@ def create_api(
 
     # ------------------------------------------------------------------ pages
     def _landing(bad_token: bool = False) -> str:
-        page = static_dir / "index.html"
+        index = static_dir / "index.html"
         try:
-            text = page.read_text(encoding="utf-8")
+            text = index.read_text(encoding="utf-8")
         except OSError:
             return "<!doctype html><title>hri-intent</title><p>static/index.html is missing."
         if viser_url:

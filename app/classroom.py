@@ -17,9 +17,14 @@ import threading
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 from hri_core.errors import HriError
+
+if TYPE_CHECKING:
+    import viser
+
+    from .session_process import SessionProcess
 
 
 class ClientTarget:
@@ -59,7 +64,7 @@ class ClientTarget:
 @dataclass
 class Seat:
     client_id: int
-    session: Any  # SessionProcess
+    session: SessionProcess | None
     target: ClientTarget
     view: Any = None  # DemoView, once built
     updater: Any = None  # server._Updater
@@ -112,7 +117,9 @@ class Classroom:
             from .scene import DemoView
 
             note.remove()
-            seat.view = DemoView(seat.target, seat.session, seat.session.stats)
+            # a ClientTarget is the part of a ViserServer that DemoView uses (duck-typed)
+            target = cast("viser.ViserServer", seat.target)
+            seat.view = DemoView(target, seat.session, seat.session.stats)
             if self._make_updater is not None:
                 seat.updater = self._make_updater(seat.view)
                 seat.updater.start()

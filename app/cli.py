@@ -7,6 +7,7 @@ import argparse
 import json
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from hri_core.errors import HriError
@@ -14,7 +15,7 @@ from hri_core.errors import HriError
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
 
-def _progress_printer(enabled: bool):  # type: ignore[no-untyped-def]
+def _progress_printer(enabled: bool) -> Callable[[float, float, float], None]:
     last = [0.0]
 
     def show(sim_t: float, total: float, wall: float) -> None:
@@ -78,7 +79,7 @@ def _steps(text: str) -> int:
     return n
 
 
-def _study_progress(enabled: bool):  # type: ignore[no-untyped-def]
+def _study_progress(enabled: bool) -> Callable[[int, int, int, float], None]:
     """A bar redrawn in place on a terminal; elsewhere (a log) a line every 10 s."""
     last = [0.0]
     tty = sys.stderr.isatty()

@@ -24,7 +24,10 @@ import viser
 
 from hri_core.errors import ConfigError
 
+# viser 1.1.1 declares GuiInputHandle.value's setter apart from its getter, so mypy takes
+# the property for read-only: each assignment of a handle's value carries an ignore.
 from .display import fmt
+from .live_protocol import LatestSnapshot, LiveSessionLike, StatsSnapshot
 from .panels import WINDOW_S, LaneHistory, step_for
 from .viz_assets import HEX
 
@@ -89,8 +92,8 @@ class ControlPanel:
     def __init__(
         self,
         server: viser.ViserServer,
-        session: Any,
-        stats: Callable[[], dict],
+        session: LiveSessionLike,
+        stats: Callable[[], StatsSnapshot],
         on_robot_change: Callable[[], None],
         hist: Callable[[], dict[str, LaneHistory]],
         on_reset_view: Callable[[Any], None] | None = None,
@@ -134,6 +137,7 @@ class ControlPanel:
             self.field_msg: dict[str, Any] = {}
             for key, label, hint, _u1, _u2 in PARAM_FIELDS:
                 val = getattr(p, key)
+                h: viser.GuiNumberHandle[int] | viser.GuiNumberHandle[float]
                 if key == "p":
                     h = gui.add_number(label, int(val), step=1, hint=hint)
                 else:
@@ -267,7 +271,7 @@ class ControlPanel:
             self.session.update_params({"robot": robot})
         except ConfigError as exc:
             self.error(str(exc))
-            self.robot_dd.value = self.session.robot
+            self.robot_dd.value = self.session.robot  # type: ignore[misc]  # viser: see imports
             return
         self.on_robot_change()
         self._sync_params(force=True)
@@ -369,11 +373,11 @@ class ControlPanel:
                     h.step = step_for(new)
             self._synced[key] = new
         if force or self.inner_dd.value == self._synced.get("inner_loop", self.inner_dd.value):
-            self.inner_dd.value = p.inner_loop
+            self.inner_dd.value = p.inner_loop  # type: ignore[misc]  # viser: see imports
         self._synced["inner_loop"] = p.inner_loop
         teach = bool(getattr(p, "teaching_mode", False))
         if force or self.teach_cb.value == self._synced.get("teaching_mode", teach):
-            self.teach_cb.value = teach
+            self.teach_cb.value = teach  # type: ignore[misc]  # viser: see imports
         self._synced["teaching_mode"] = teach
         panda = self.session.robot == "panda"
         units = ", ".join(f"{k}: {u1 if panda else u2}" for k, _l, _h, u1, u2 in PARAM_FIELDS if u1)
@@ -387,12 +391,12 @@ class ControlPanel:
         if self.key_md.content != key:
             self.key_md.content = key
 
-    def _sync_autoplay(self, lat: dict[str, Any]) -> None:
+    def _sync_autoplay(self, lat: LatestSnapshot) -> None:
         """The dropdown and the message follow the server's autoplay, whoever started it."""
         now_playing = lat.get("autoplay")
         if now_playing and now_playing != self._seen_autoplay:  # started elsewhere
             if now_playing in self.descriptions and self.scenario_dd.value != now_playing:
-                self.scenario_dd.value = now_playing
+                self.scenario_dd.value = now_playing  # type: ignore[misc]  # viser: see imports
                 self.scenario_md.content = self._describe(now_playing)
             self.info(f"playing {now_playing} (started through the API or another view)", math.inf)
             self._msg_autoplay = now_playing
@@ -403,13 +407,13 @@ class ControlPanel:
             self.msg_md.content = ""
             self._msg_until = math.inf
 
-    def update(self, lat: dict[str, Any]) -> None:
+    def update(self, lat: LatestSnapshot) -> None:
         """Status line, flags, button states (called by the 20 Hz panel refresh) from
         ``lat`` = ``session.latest()``."""
         s = self.session
         self._sync_pause()
         if self.robot_dd.value != s.robot:
-            self.robot_dd.value = s.robot
+            self.robot_dd.value = s.robot  # type: ignore[misc]  # viser: see imports
         self._sync_params()
         self._sync_autoplay(lat)
         rec_running = s.recording is not None

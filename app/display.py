@@ -16,8 +16,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from viser import uplot
 
 ZERO_BELOW: dict[str, float] = {
     "N": 1e-6,
@@ -68,7 +72,7 @@ def fmt_list(values: Iterable[float], digits: int = 3) -> str:
     return "[" + ", ".join(fmt(float(v), "", digits) for v in values) + "]"
 
 
-def y_scale(unit: str, center: float = 0.0) -> dict:
+def y_scale(unit: str, center: float = 0.0) -> uplot.Scale:
     """A uPlot y-scale that autoscales to the data but never shows less than
     ``MIN_SPAN[unit]`` around ``center`` (uPlot soft limits, mode 1: the range covers
     [center - span/2, center + span/2] and grows when the data go beyond). Static, so

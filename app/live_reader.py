@@ -103,7 +103,7 @@ class TelemetryReader:
             }
         from hri_core.metrics import lane_metrics
 
-        out = {}
+        out: dict[str, dict[str, Any]] = {}
         for name, t in tel.items():
             if t.rows.shape[0] < 2:
                 out[name] = {}

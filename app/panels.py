@@ -15,15 +15,17 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any
+from typing import Any, TypedDict
 
 import numpy as np
 import viser
+from viser import uplot
 
 from hri_core.telemetry_layout import Layout
 
 from .display import clean, fmt, fmt_list, y_scale
-from .viz_assets import HEX
+from .live_protocol import LiveSessionLike
+from .viz_assets import HEX, LANE_HEX
 
 WINDOW_S = 15.0  # [s] shown in the charts and used for the running metrics
 N_POINTS = 300  # samples per series (15 s at 20 Hz); ~2.4 MB/s to each browser (Panda)
@@ -48,6 +50,17 @@ def _yield_gil() -> None:
     at the end of the interpreter's switch interval: chart updates are long stretches of
     Python work, and physics ticks late behind them otherwise (benchmarks/bench_live.py)."""
     time.sleep(0)
+
+
+class WindowMetrics(TypedDict):
+    """:meth:`LaneHistory.metrics`: effort and errors over the charts' window (SI)."""
+
+    peak_abs_force: float  # [N] or [N·m]
+    rms_force: float
+    human_work: float  # [J]
+    tracking_rmse: float  # [m] or [rad]
+    estimation_rmse: float | None  # None: the lane has no estimate (fixed rest)
+    seconds: float  # [s] the window's length
 
 
 class LaneHistory:
@@ -125,7 +138,7 @@ class LaneHistory:
         col = self.rows[:, self.sl[name]]
         return col[:, 0] if name == "t" else col
 
-    def metrics(self) -> dict[str, float | None]:
+    def metrics(self) -> WindowMetrics:
         a = self.agg
         n = float(a[:, 0].sum()) if a.size else 0.0
         nest = float(a[:, 6].sum()) if a.size else 0.0
@@ -142,7 +155,7 @@ class LaneHistory:
 class SessionHistories:
     """Both lanes' :class:`LaneHistory`, fed incrementally from ``session.telemetry``."""
 
-    def __init__(self, session: Any) -> None:
+    def __init__(self, session: LiveSessionLike) -> None:
         self.session = session
         self.lanes_ref: Any = None
         self.hist: dict[str, LaneHistory] = {}
@@ -188,23 +201,25 @@ class SessionHistories:
 # ======================================================================================
 # a lane's panel of charts
 # ======================================================================================
-def _series(label: str, color: str, width: float = 1.5, dash: list[int] | None = None) -> dict:
-    s: dict[str, Any] = {"label": label, "stroke": color, "width": width}
+def _series(
+    label: str, color: str, width: float = 1.5, dash: tuple[float, ...] | None = None
+) -> uplot.Series:
+    s: uplot.Series = {"label": label, "stroke": color, "width": width}
     if dash:
         s["dash"] = dash
     return s
 
 
-_T_SERIES = {"label": "t [s]"}
-_X_SCALE = {"time": False, "auto": True}
+_T_SERIES: uplot.Series = {"label": "t [s]"}
+_X_SCALE: uplot.Scale = {"time": False, "auto": True}
 
 
-def _scales(unit: str, center: float = 0.0) -> dict:
+def _scales(unit: str, center: float = 0.0) -> dict[str, uplot.Scale]:
     """x: seconds; y: autoscaled, never narrower than the unit's minimum span."""
     return {"x": _X_SCALE, "y": y_scale(unit, center)}
 
 
-_AXES = ({"size": 28}, {"size": 56})
+_AXES: tuple[uplot.Axis, ...] = ({"size": 28}, {"size": 56})
 
 
 def step_for(v: float) -> float:
@@ -219,7 +234,7 @@ class LanePanel:
     def __init__(
         self,
         server: viser.ViserServer,
-        session: Any,
+        session: LiveSessionLike,
         lane: str,
         dock_below: Any = None,
         width: float | None = None,
@@ -235,7 +250,7 @@ class LanePanel:
         self.axes = axes
         gui = server.gui
         self.panel = gui.add_panel()
-        accent = HEX[lane]
+        accent = LANE_HEX[lane]
         tab = self.panel.add_tab(LANE_TITLES[lane], viser.Icon.CHART_LINE)
         # Place the panel before it gets charts: a uPlot chart measures its width when it
         # mounts, and one mounted before its panel moved into a split stayed ~0 px wide
@@ -269,7 +284,7 @@ class LanePanel:
             for i, a in enumerate(axes):
                 ser = [_series("x_Hd", HEX["human"], 2.0), _series("x", accent, 1.5)]
                 if lane == "intent":
-                    ser.append(_series("x̂_Hd", HEX["estimate"], 1.5, [6, 4]))
+                    ser.append(_series("x̂_Hd", HEX["estimate"], 1.5, (6, 4)))
                 name = f"{a} [{self.pu}]" if self.nh > 1 else f"angle q [{self.pu}]"
                 self.pos_plots.append(
                     gui.add_uplot(

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
+    from .live_protocol import PacingStats
     from .session import LiveSession
 
 LATE_S = 0.005  # [s]
@@ -36,7 +37,7 @@ class RealtimeStats:
     behind: bool = False  # lagging more than LATE_S right now
     _tick_us: deque[float] = field(default_factory=lambda: deque(maxlen=1000))
 
-    def as_dict(self) -> dict[str, float | int | bool]:
+    def as_dict(self) -> PacingStats:
         return {
             "ticks": self.ticks,
             "late_ticks": self.late_ticks,

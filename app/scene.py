@@ -53,6 +53,7 @@ from hri_core.errors import ConfigError
 from . import viz_assets as va
 from .controls import ControlPanel
 from .framing import frame
+from .live_protocol import LaneRecord, LatestSnapshot, LiveSessionLike, StatsSnapshot
 from .panels import LANE_TITLES, LaneHistory, LanePanel, SessionHistories
 
 PANEL_W = 390  # [px] width of the two docked columns
@@ -77,6 +78,8 @@ FRAME_BOX = {
 DEFAULT_ASPECT = 578 / 768  # the 3D canvas between the side panels at 1366×768
 FRAME_SETTLE_S = 4.0  # [s] after connecting, the view is framed again on every report
 MAX_AUTO_REFRAMES = 6  # per client (resizes included)
+# one lane's drawing state: q, x, x_Hd, x̂_Hd (None in the fixed lane), f
+_LaneState = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]
 
 
 def frame_points(robot: str) -> np.ndarray:
@@ -134,7 +137,7 @@ class _Arms:
                 f"{root}/plinth",
                 radius=0.22,
                 height=0.02,
-                color=tuple(int(c) for c in acc),
+                color=(int(acc[0]), int(acc[1]), int(acc[2])),
                 position=(0.0, 0.0, -0.011),
                 cast_shadow=False,
             )
@@ -157,7 +160,7 @@ class _Arms:
                     f"{root}/hinge",
                     radius=0.028,
                     height=0.14,
-                    color=tuple(int(c) for c in acc),
+                    color=(int(acc[0]), int(acc[1]), int(acc[2])),
                     wxyz=va.quat_about_axis((1, 0, 0), math.pi / 2),
                     position=(0.0, 0.0, hz),
                 )
@@ -269,13 +272,11 @@ class _Arms:
         L = WRIST_PLATE[0] + 0.02
         return np.array([L * math.cos(angle), 0.0, WRIST_HINGE_Z + L * math.sin(angle)])
 
-    def _lane_state(
-        self, lat: dict[str, Any], rec: dict[str, Any] | None
-    ) -> tuple[np.ndarray, ...] | None:
+    def _lane_state(self, lat: LatestSnapshot, rec: LaneRecord | None) -> _LaneState | None:
         home = np.asarray(lat["home"], dtype=float)
         if rec is None:  # no step since the last reset: the rest pose
-            q = np.asarray(self.view.session.info.q_home, dtype=float)
-            return q, home, home, home, np.zeros_like(home)
+            q_home = np.asarray(self.view.session.info.q_home, dtype=float)
+            return q_home, home, home, home, np.zeros_like(home)
         q, x, x_Hd, f = _f(rec["q"]), _f(rec["x"]), _f(rec["x_Hd"]), _f(rec["f"])
         x_hat = _f(rec["x_hat"])
         info = self.view.session.info
@@ -289,7 +290,7 @@ class _Arms:
             np.zeros_like(x) if f is None else f,
         )
 
-    def update(self, lat: dict[str, Any]) -> None:
+    def update(self, lat: LatestSnapshot) -> None:
         """Compute everything first, then write (the caller holds ``server.atomic()``)."""
         robot = self.robot
         handle = _f(lat["handle"])
@@ -409,8 +410,8 @@ class DemoView:
     def __init__(
         self,
         server: viser.ViserServer,
-        session: Any,
-        stats: Callable[[], dict],
+        session: LiveSessionLike,
+        stats: Callable[[], StatsSnapshot],
     ) -> None:
         self.server = server
         self.session = session
@@ -428,7 +429,7 @@ class DemoView:
         self._drag: tuple[str, int, float] | None = None  # (owner, client id, last event)
         self._keepalive_wall = 0.0
         self._wrist_angle = 0.0
-        self._lat: dict[str, Any] | None = None  # last latest() (reused by the status line)
+        self._lat: LatestSnapshot | None = None  # last latest() (reused by the status line)
         self._lat_wall = 0.0
         self._last_tick = -1
         # client id: (aspect, camera position) of our last framing, first framing time

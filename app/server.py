@@ -19,10 +19,13 @@ import signal
 import socket
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 from hri_core.errors import HriError
+
+from .live_protocol import LiveSessionLike, StatsSnapshot
 
 SCENE_HZ = 60.0
 PANEL_HZ = 20.0
@@ -127,7 +130,7 @@ class _NoUpdater:
 
 @dataclass
 class Demo:
-    session: Any
+    session: LiveSessionLike
     physics: Any
     viser_server: Any
     view: Any
@@ -136,7 +139,7 @@ class Demo:
     api_thread: threading.Thread
     urls: dict[str, str]
     token: str | None
-    stats: Any  # () -> dict: the physics pacing statistics
+    stats: Callable[[], StatsSnapshot]  # the physics pacing statistics
     gate: Any = None  # the 3D view's token gate (app.view_gate.ViewGate), with a token
     classroom: Any = None  # app.classroom.Classroom in classroom mode
 
@@ -273,8 +276,8 @@ class _InProcess:
     def reset_stats(self) -> None:
         self.thread.reset_stats()
 
-    def stats(self) -> dict[str, Any]:
-        return self.thread.stats.as_dict() | {"process": "same"}
+    def stats(self) -> StatsSnapshot:
+        return {**self.thread.stats.as_dict(), "process": "same"}
 
     def pids(self) -> list[int]:
         return [os.getpid()]
@@ -292,7 +295,7 @@ class _ChildProcess:
     def reset_stats(self) -> None:
         self.session.reset_stats()
 
-    def stats(self) -> dict[str, Any]:
+    def stats(self) -> StatsSnapshot:
         return self.session.stats()
 
     def pids(self) -> list[int]:

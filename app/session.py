@@ -37,6 +37,7 @@ from .live_params import (
     LiveParams,
     ParamsUpdate,
 )
+from .live_protocol import HandleLock, LaneRecord, LatestSnapshot, PlayStarted
 from .live_reader import WINDOW_S, HandleBusy, Recording, TelemetryReader
 from .recording_store import COMPLETE, ENDED_EARLY, RecordingJournal, new_id, recover_journals
 
@@ -62,7 +63,7 @@ def params_from_scenario(robot: str, sc: Scenario) -> LiveParams:
     return LiveParams(
         M_H=max(s.limb.M_H) if s.limb.M_H else 0.0,
         delay=s.limb.delay,
-        robot=robot,  # type: ignore[arg-type]
+        robot=robot,
         G_H=s.limb.G_H[0],
         C_H=s.limb.C_H[0],
         M_d=s.impedance.M_d[0],
@@ -225,8 +226,8 @@ class LiveSession(TelemetryReader):
             self.holding = False
             return True
 
-    def handle_lock(self) -> dict[str, Any]:
-        """Who is driving: ``{"owner": str | None, "holding": bool}``."""
+    def handle_lock(self) -> HandleLock:
+        """Who is driving: the owner (None: nobody) and whether it holds the handle."""
         with self.lock:
             return {"owner": self._current_owner(time.monotonic()), "holding": self.holding}
 
@@ -300,7 +301,7 @@ class LiveSession(TelemetryReader):
     def scenario_names(self) -> list[str]:
         return sorted(p.stem for p in self.scenario_dir.glob("*.toml"))
 
-    def play_scenario(self, name: str) -> dict[str, Any]:
+    def play_scenario(self, name: str) -> PlayStarted:
         """Autoplay: the scenario's intention x_Hd(t) drives the handle (relative to the
         current home). Switches robot if the scenario needs the other one."""
         if name not in self.scenario_names():
@@ -427,10 +428,10 @@ class LiveSession(TelemetryReader):
             lane.set_adaptation(p.alpha, p.dead_zone)
 
     # ------------------------------------------------------------------------ readers
-    def latest(self) -> dict[str, Any]:
+    def latest(self) -> LatestSnapshot:
         """The newest telemetry record of each lane, as plain JSON-able data."""
         with self.lock:
-            out: dict[str, Any] = {
+            out: LatestSnapshot = {
                 "t": self.t,
                 "tick": self.tick_count,
                 "robot": self.robot,
@@ -454,7 +455,7 @@ class LiveSession(TelemetryReader):
             out["warnings"] = self._warnings()
             for name, lane in self.lanes.items():
                 row = lane.rows[k]
-                rec = {}
+                rec: LaneRecord = {}
                 for fname, sl in lane.layout.slices().items():
                     vals = row[sl]
                     rec[fname] = [None if not math.isfinite(v) else float(v) for v in vals]

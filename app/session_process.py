@@ -42,9 +42,21 @@ import numpy as np
 from hri_core.errors import ConfigError, HriError, PlantError
 from hri_core.telemetry_layout import Layout
 
+from .live_protocol import (
+    COMMANDS,
+    QUERIES,
+    HandleLock,
+    LatestSnapshot,
+    LiveSessionLike,
+    PlayStarted,
+    StatsSnapshot,
+)
 from .live_reader import HandleBusy, Recording, TelemetryReader
 
 if TYPE_CHECKING:
+    from hri_core.plants.base import PlantInfo
+
+    from .live_params import LiveParams, ParamsUpdate
     from .session import LiveSession
 
 # status vector written by the child (float64 slots)
@@ -68,24 +80,9 @@ START_TIMEOUT_S = 180.0  # [s] first start after an install compiles the kernels
 CALL_TIMEOUT_S = 30.0  # [s] a command that takes longer means the child is stuck
 ATTRS_TTL_S = 0.01  # [s]
 HEARTBEAT_STALE_S = 1.0  # [s] no tick for this long: physics is not running
-COMMANDS = frozenset(
-    {
-        "set_handle",
-        "release_handle",
-        "handle_lock",
-        "pause",
-        "resume",
-        "reset",
-        "update_params",
-        "scenario_names",
-        "play_scenario",
-        "start_recording",
-        "stop_recording",
-        "latest",
-        "ramping",
-    }
-)
-_READS = frozenset({"attrs", "describe", "latest", "handle_lock", "ramping", "scenario_names"})
+# the calls forwarded to the child: the ones app.live_protocol declares (never listed here)
+_HOST_READS = frozenset({"attrs", "describe"})  # the host's own answers (see _Host.call)
+_READS = QUERIES | _HOST_READS  # calls that leave the cached attributes valid
 _ERRORS: dict[str, type[HriError]] = {
     "ConfigError": ConfigError,
     "HandleBusy": HandleBusy,
@@ -345,7 +342,7 @@ class SessionProcess(TelemetryReader):
         self._notice = ""
         self._rid = 0
         self._robot = robot
-        self._params: Any = None  # last known LiveParams (for a restart)
+        self._params: LiveParams | None = None  # last known (for a restart)
         self._viz: Any = None
         self._attrs_cache: tuple[float, dict[str, Any]] | None = None
         self._desc: dict[str, Any] = {}
@@ -521,7 +518,7 @@ class SessionProcess(TelemetryReader):
         return self._desc
 
     @property
-    def lanes(self) -> dict[str, LaneView]:  # type: ignore[override]
+    def lanes(self) -> dict[str, LaneView]:  # type: ignore[override]  # read-only here
         self._current()
         return self._lanes
 
@@ -542,7 +539,7 @@ class SessionProcess(TelemetryReader):
         return self._current()["capacity"]
 
     @property
-    def info(self) -> Any:  # type: ignore[override]
+    def info(self) -> PlantInfo:
         return self._current()["info"]
 
     @property
@@ -570,7 +567,7 @@ class SessionProcess(TelemetryReader):
     def paused(self) -> bool:
         return self._stat("paused") != 0.0
 
-    def stats(self) -> dict[str, Any]:
+    def stats(self) -> StatsSnapshot:
         """The child's pacing statistics (as ``PhysicsThread.stats.as_dict``) plus the
         process's pid, liveness and restarts."""
         from .realtime import RealtimeStats
@@ -586,13 +583,15 @@ class SessionProcess(TelemetryReader):
             tick_time_us_median=float(st[S["tick_time_us_median"]]),
             behind=bool(st[S["behind"]]),
         )
-        return rs.as_dict() | {
+        out: StatsSnapshot = {
+            **rs.as_dict(),
             "heartbeat_s": float(st[S["heartbeat"]]),  # child's time.monotonic() at its last tick
             "process": "separate",
             "pid": self.pid,
             "alive": self.alive(),
             "restarts": self.restarts,
         }
+        return out
 
     def reset_stats(self) -> None:
         """Restart the pacing statistics (benchmarks measure from here)."""
@@ -612,11 +611,11 @@ class SessionProcess(TelemetryReader):
         return a
 
     @property
-    def params(self) -> Any:
+    def params(self) -> LiveParams:
         return self._attrs()["params"]
 
     @property
-    def target_params(self) -> Any:
+    def target_params(self) -> LiveParams:
         return self._attrs()["target_params"]
 
     @property
@@ -641,13 +640,16 @@ class SessionProcess(TelemetryReader):
         return self._viz
 
     # ------------------------------------------------------------------ commands
-    def set_handle(self, *args: Any, **kwargs: Any) -> np.ndarray:
-        return self._call("set_handle", *args, **kwargs)
+    # The calls of app.live_protocol.LiveQueries / LiveCommands, forwarded to the child.
+    def set_handle(
+        self, x_Hd: Any, source: str = "api", hold: bool | None = None, owner: str | None = None
+    ) -> np.ndarray:
+        return self._call("set_handle", x_Hd, source=source, hold=hold, owner=owner)
 
     def release_handle(self, owner: str) -> bool:
         return self._call("release_handle", owner)
 
-    def handle_lock(self) -> dict[str, Any]:
+    def handle_lock(self) -> HandleLock:
         return self._call("handle_lock")
 
     def pause(self) -> None:
@@ -660,15 +662,15 @@ class SessionProcess(TelemetryReader):
         self._notice = ""
         self._call("reset")
 
-    def update_params(self, update: Any) -> Any:
-        new = self._call("update_params", update)
+    def update_params(self, update: ParamsUpdate | dict[str, Any]) -> LiveParams:
+        new: LiveParams = self._call("update_params", update)
         self._params = new
         return new
 
     def scenario_names(self) -> list[str]:
         return self._call("scenario_names")
 
-    def play_scenario(self, name: str) -> dict[str, Any]:
+    def play_scenario(self, name: str) -> PlayStarted:
         return self._call("play_scenario", name)
 
     def start_recording(self) -> str:
@@ -677,11 +679,16 @@ class SessionProcess(TelemetryReader):
     def stop_recording(self) -> Recording:
         return self._call("stop_recording")
 
-    def latest(self) -> dict[str, Any]:
+    def latest(self) -> LatestSnapshot:
         return self._call("latest")
 
     def ramping(self) -> list[str]:
         return self._call("ramping")
+
+
+if TYPE_CHECKING:  # mypy checks that both sessions implement the one interface
+    _in_process: type[LiveSessionLike] = LiveSession
+    _in_child: type[LiveSessionLike] = SessionProcess
 
 
 def _child_env() -> dict[str, str]:

@@ -19,7 +19,10 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .live_protocol import LiveSessionLike, StateDocument
 
 LATEST_MAX_AGE_S = 0.02  # [s] the newest record is at most this old (WebSocket: <= 60 Hz)
 METRICS_MAX_AGE_S = 1.0  # [s] running metrics over the 20 s window, refreshed this often
@@ -31,7 +34,7 @@ class StateSnapshots:
 
     def __init__(
         self,
-        session: Any,
+        session: LiveSessionLike,
         encode: Callable[[Any], str],
         latest_max_age_s: float = LATEST_MAX_AGE_S,
         metrics_max_age_s: float = METRICS_MAX_AGE_S,
@@ -65,9 +68,12 @@ class StateSnapshots:
                 return self._text
             latest = self.session.latest()
             key = (int(latest.get("tick", 0)), int(self.session.generation))
-            latest["metrics"] = self._metrics_for(key, now)
-            latest["message"] = self.session.message
-            self._text = self.encode(latest)
+            doc: StateDocument = {
+                **latest,
+                "metrics": self._metrics_for(key, now),
+                "message": self.session.message,
+            }
+            self._text = self.encode(doc)
             self._key, self._wall = key, now
             self.builds += 1
             return self._text

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TypedDict
 
 import mujoco
 import numpy as np
@@ -26,7 +27,21 @@ GREEN = np.array([46.0, 204.0, 113.0])
 YELLOW = np.array([241.0, 196.0, 15.0])
 RED = np.array([231.0, 76.0, 60.0])
 
-HEX = {
+
+class Palette(TypedDict):
+    """Chart and markdown colours (CSS hex)."""
+
+    human: str
+    estimate: str
+    fixed: str
+    intent: str
+    axes: tuple[str, ...]  # one per human axis
+    norm: str
+    joints: tuple[str, ...]  # one per Panda joint
+    theta: tuple[str, ...]  # one per θ̂_j of (29)
+
+
+HEX: Palette = {
     "human": "#8e44ad",
     "estimate": "#f39c12",
     "fixed": "#3478c8",
@@ -36,6 +51,9 @@ HEX = {
     "joints": ("#e6194b", "#3cb44b", "#ffb000", "#4363d8", "#f58231", "#911eb4", "#42d4f4"),
     "theta": ("#e6194b", "#3cb44b", "#4363d8", "#f58231"),
 }
+
+
+LANE_HEX: dict[str, str] = {"fixed": HEX["fixed"], "intent": HEX["intent"]}  # lane accents
 
 
 def force_color(magnitude: float, full_scale: float) -> tuple[int, int, int]:
