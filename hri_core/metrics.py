@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .telemetry import LaneTelemetry
+if TYPE_CHECKING:  # a type only: telemetry's RunResult.summary calls these (docs/design.md)
+    from .telemetry import LaneTelemetry
 
 
 def _rms(a: np.ndarray) -> float:

@@ -15,24 +15,12 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import signal
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Iterable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
-from typing import Protocol
 
+from .engine_api import IN_FLIGHT_PER_WORKER, MAX_ATTEMPTS, Engine, OnResult
 from .worker import RunOutcome, RunTask, Worker, error_rows
-
-OnResult = Callable[[RunOutcome], None]
-MAX_ATTEMPTS = 3  # a run in flight when its worker died is tried this often in all
-IN_FLIGHT_PER_WORKER = 2  # queued per worker, so a worker never waits for the next run
-
-
-class Engine(Protocol):
-    name: str
-    workers: int
-
-    def run(self, tasks: Iterable[RunTask], on_result: OnResult) -> None:
-        """Run every task; call ``on_result`` in this process as each one finishes."""
 
 
 def default_workers() -> int:

@@ -22,7 +22,7 @@ from collections.abc import Iterable, Iterator
 from typing import Any
 
 from ..errors import ConfigError
-from .engines import IN_FLIGHT_PER_WORKER, MAX_ATTEMPTS, OnResult
+from .engine_api import IN_FLIGHT_PER_WORKER, MAX_ATTEMPTS, OnResult
 from .worker import RunOutcome, RunTask, Worker, error_rows
 
 OBJECT_STORE_BYTES = 256 * 1024 * 1024  # a local Ray's shared-memory store: rows are small
