@@ -24,7 +24,7 @@ import inspect
 from collections.abc import Mapping
 from contextlib import AbstractContextManager
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NotRequired, Protocol, TypedDict
+from typing import TYPE_CHECKING, Any, Protocol, TypedDict
 
 import numpy as np
 
@@ -48,10 +48,7 @@ class Units(TypedDict):
     position: str  # "rad" or "m"
 
 
-class LatestSnapshot(TypedDict):
-    """``latest()``: the session's state and the newest record of each lane. SI units;
-    positions in the plant's frame."""
-
+class _LatestRequired(TypedDict):
     t: float  # [s] simulated time since the last reset
     tick: int  # ticks since the last reset
     robot: str  # "panda" or "wrist"
@@ -68,7 +65,15 @@ class LatestSnapshot(TypedDict):
     autoplay: str | None  # the scenario being played
     recording: str | None  # the id of the running recording
     lanes: dict[str, LaneRecord]  # empty before the first tick
-    warnings: NotRequired[list[str]]  # oscillation / windup, over the last second
+
+
+# (total=False rather than NotRequired: the keys are then right at run time too, where
+# this module's postponed annotations are never evaluated)
+class LatestSnapshot(_LatestRequired, total=False):
+    """``latest()``: the session's state and the newest record of each lane. SI units;
+    positions in the plant's frame. ``warnings`` from the first tick on."""
+
+    warnings: list[str]  # oscillation / windup, over the last second
 
 
 class StateDocument(LatestSnapshot):
@@ -103,14 +108,18 @@ class PacingStats(TypedDict):
     behind: bool
 
 
-class StatsSnapshot(PacingStats):
-    """``stats()`` of a running demo: the pacing plus where the physics runs."""
-
+class _StatsRequired(PacingStats):
     process: str  # "same" (a thread of this process) or "separate"
-    heartbeat_s: NotRequired[float]  # [s] the child's time.monotonic() at its last tick
-    pid: NotRequired[int | None]
-    alive: NotRequired[bool]
-    restarts: NotRequired[int]
+
+
+class StatsSnapshot(_StatsRequired, total=False):
+    """``stats()`` of a running demo: the pacing plus where the physics runs (the other
+    keys: a physics process of its own only)."""
+
+    heartbeat_s: float  # [s] the child's time.monotonic() at its last tick
+    pid: int | None
+    alive: bool
+    restarts: int
 
 
 class LaneRows(Protocol):
