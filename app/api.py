@@ -2,7 +2,7 @@
 
 A thin layer over :class:`app.session.LiveSession`: every handler validates its input,
 calls one session method and returns plain JSON. Nothing here touches the lanes or the
-controllers directly (DESIGN.md: everything downstream reads telemetry).
+controllers directly (docs/design.md, "Telemetry": everything downstream reads it).
 
 Rules the handlers keep:
 

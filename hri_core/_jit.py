@@ -2,8 +2,8 @@
 
 The numerical blocks (limb, estimator, impedance reference, controllers, safety) are
 plain functions on numpy arrays, compiled with numba so that a lane step costs a few
-microseconds instead of the ~60 µs a numpy-call-per-operation loop costs (DESIGN.md,
-"Facts measured"). ``NUMBA_DISABLE_JIT=1`` runs them as ordinary Python for debugging.
+microseconds instead of the ~60 µs a numpy-call-per-operation loop costs (docs/design.md,
+"Measured facts"). ``NUMBA_DISABLE_JIT=1`` runs them as ordinary Python for debugging.
 
 Compiled kernels are cached on disk. numba keys a cached function on its own file only,
 so a kernel that calls a kernel of another file would keep a stale copy after that file

@@ -11,7 +11,7 @@ torques τ: (nq,).
   for comparison, not the paper's method.
 
 Where the paper writes J⁻¹ (Assumption 2, eq. 6 and φ_j) we use the damped
-pseudo-inverse J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹ (DESIGN.md erratum 8): equal to J⁻¹ for a square,
+pseudo-inverse J⁺ = Jᵀ(JJᵀ + λ²I)⁻¹ (docs/design.md, E8): equal to J⁻¹ for a square,
 well-conditioned J (λ small), defined for the redundant Panda. Redundancy is resolved by
 a null-space posture task (Remark 6): τ = Jᵀu + N τ₀ with τ₀ a joint PD toward the home
 posture and N = I - Jᵀ J⁺ᵀ (adaptive) or the dynamically consistent projector (model-based).
@@ -61,8 +61,8 @@ class AdaptiveParams:
     - ``a``, ``sigma``: the schedules a_j(t), σ_j(t) (shared by j = 1..4; see
       :mod:`hri_core.schedules`);
     - ``theta0: (4,)`` initial θ̂_j;
-    - ``phi1``: ``"proof"`` uses ‖ẍ_r‖ in φ_1 as the proof (38) requires (DESIGN.md
-      erratum 2); ``"printed"`` uses ‖ẋ_r‖ as eq. (28) is printed (for the labs);
+    - ``phi1``: ``"proof"`` uses ‖ẍ_r‖ in φ_1 as the proof (38) requires (docs/design.md,
+      E2); ``"printed"`` uses ‖ẋ_r‖ as eq. (28) is printed (for the labs);
     - ``damping: [-]`` λ of the damped pseudo-inverse;
     - ``robust_gain_max``: bound on the robust term's gain Σ θ̂_j φ_j²/(φ_j‖z‖ + σ_j)
       [N·s/m]. For ‖z‖ < σ_j/φ_j that term is a linear feedback of gain ≈ θ̂_j φ_j²/σ_j;

@@ -5,7 +5,7 @@ Per task coordinate (diagonal M_d, C_d, G_d):
 - (19) K_d = M_d⁻¹ C_d, K_p = M_d⁻¹ G_d, K_f = M_d⁻¹;
 - (20) constant positive Λ, Γ with Λ + Γ = K_d and ΓΛ = K_p: the two roots of
   s² - K_d s + K_p = 0. Real roots need C_d² >= 4 M_d G_d (a non-oscillatory target);
-  Λ takes the smaller root. **G_d = 0** (the paper's experiment, DESIGN.md erratum 6)
+  Λ takes the smaller root. **G_d = 0** (the paper's experiment, docs/design.md, E6)
   gives K_p = 0, hence Λ = 0 (only semidefinite) and Γ = K_d: z = ė - f_l, and the
   proof's conclusion z → 0 still gives w → 0 because Γ > 0 in (24);
 - (21) ḟ_l + Γ f_l = K_f f, integrated exactly over a step (zero-order hold on f);

@@ -1,5 +1,5 @@
 """A lane: one plant + one human limb + (optionally) one estimator + one inner loop,
-stepped at dt (DESIGN.md, "Data flow").
+stepped at dt (docs/design.md, "Data flow of one step").
 
 The "fixed" and "intent" lanes are the same code with a different rest policy:
 ``rest = "fixed"`` keeps x_d at the start position (fixed-rest impedance), ``rest =
@@ -411,7 +411,7 @@ def lane_kernel(
         e[i] = x[i] - ref[0, i]
         e_dot[i] = xd_task[i] - ref[1, i]
         xd_d[i] = ref[1, i]
-        # the complementary rest trajectory's ẍ_d is not fed forward (rbfnn doc, point 4)
+        # the complementary rest trajectory's ẍ_d is not fed forward (docs/design.md, E5)
         xdd_d[i] = ref[2, i] if cfg[C_DERIV] != 0.0 else 0.0
     for i in range(nh, nt):
         e[i] = L * e_hold[i - nh]

@@ -166,7 +166,7 @@ SENSOR_PRESETS: dict[str, dict[str, float]] = {
 
 @dataclass(frozen=True)
 class SensorParams:
-    """The force sensor at the handle (DESIGN.md erratum 9): what the controller and the
+    """The force sensor at the handle (docs/design.md, E9): what the controller and the
     estimator measure is ``lowpass(f + bias + drift_rate·t + noise)``.
 
     ``noise_std: [N]`` white noise per sample, ``bias: [N]`` per axis,

@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-if TYPE_CHECKING:  # a type only: telemetry's RunResult.summary calls these (docs/design.md)
+if TYPE_CHECKING:  # a type only: RunResult.summary calls these (docs/design.md, "Layers")
     from .telemetry import LaneTelemetry
 
 

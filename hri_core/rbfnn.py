@@ -3,7 +3,8 @@
 One network per human axis i (eq. 12): input r_i = [f_i, x_i, ẋ_i], output
 x̂_Hd,i = Ŵ_iᵀ S(r_i), weights adapted online to drive E_i = ½ f_i² (13) down.
 
-Decisions on the paper's open points (DESIGN.md errata), each checked by a test:
+Decisions on the paper's open points (docs/design.md, E1 and E3-E5), each checked
+by a test:
 
 1. **Sign of the update law (17).** The paper writes Ŵ̇ = -α f S, from ∂f/∂x_Hd = +G_H
    (15). But the robot never moves the *true* x_Hd: it moves x̂_Hd, the robot follows it,

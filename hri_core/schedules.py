@@ -2,7 +2,7 @@
 
 The paper (below eq. 29) asks both to be positive, to tend to 0 and to be integrable.
 That makes the robust term a discontinuous switching law in the limit σ_j → 0, which
-chatters at a finite control rate (DESIGN.md erratum 7). So the kind is configurable:
+chatters at a finite control rate (docs/design.md, E7). So the kind is configurable:
 
 - ``"exponential"``: v(t) = v0·exp(-t/T); → 0, ∫v = v0·T < ∞ (meets the paper's conditions);
 - ``"inverse_square"``: v(t) = v0/(1 + t/T)²; → 0, ∫v = v0·T (meets them too);

@@ -1,7 +1,7 @@
 """Telemetry: what a run recorded, per lane and per step, and what it knows about itself.
 
 Everything downstream — metrics, figures, the 3D scene, the live plots, the REST API —
-reads telemetry, never controller internals (DESIGN.md, "Data flow").
+reads telemetry, never controller internals (docs/design.md, "Telemetry").
 """
 
 from __future__ import annotations

@@ -190,7 +190,7 @@ def test_adaptive_z_zero_gives_minus_jt_f() -> None:
 
 @pytest.mark.parametrize("mode", ["proof", "printed"])
 def test_phi1_norm_choice(mode: str) -> None:
-    """DESIGN.md erratum 2: φ_1 uses ‖ẍ_r‖ (proof 38), or ‖ẋ_r‖ as (28) is printed."""
+    """docs/design.md, E2: φ_1 uses ‖ẍ_r‖ (proof 38), or ‖ẋ_r‖ as (28) is printed."""
     rng = np.random.default_rng(3)
     J = rng.normal(size=(3, 7))
     xr_dot = np.array([1.0, 2.0, 2.0])  # norm 3

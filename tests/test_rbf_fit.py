@@ -1,7 +1,7 @@
 """The RBF network (11) fits a known function with the update structure of (17):
 Ŵ̇ = α·e·S(r), here with e the output error (supervised). With centres spread over the
 input range the fit error becomes small (eq. 12: ε small for p large); with the paper's
-μ_k = 0, η_k = 1 for all k (one basis function in effect, DESIGN.md erratum 4) it cannot."""
+μ_k = 0, η_k = 1 for all k (one basis function in effect, docs/design.md, E4) it cannot."""
 
 from __future__ import annotations
 

@@ -212,7 +212,7 @@ def test_update_law_increment_is_exact() -> None:
         np.testing.assert_allclose(est.W[0], W0[0] + DT * sign * 7.0 * 1.3 * S, rtol=1e-14)
 
 
-# --- the sign of the update law (DESIGN.md erratum 1) ----------------------------------------
+# --- the sign of the update law (docs/design.md, E1) ---------------------------------------
 def _ideal_loop(params: RbfParams, x_Hd: float = 0.3, G_H: float = 3.0, T: float = 5.0):
     """A robot that follows x = x_d exactly, and a spring human f = G_H (x_Hd - x)."""
     est = Estimator(params, 1, DT)
@@ -260,7 +260,7 @@ def test_flipped_sign_diverges(config: str) -> None:
     assert np.all(np.diff(checkpoints) > 0.0)  # and it keeps moving away
 
 
-# --- derivative methods (DESIGN.md erratum 5) -----------------------------------------------
+# --- derivative methods (docs/design.md, E5) ----------------------------------------------
 def _xd_d_variance(derivative: str, seed: int = 0) -> float:
     est = Estimator(RbfParams(derivative=derivative), 1, DT)
     x = np.array([0.5])
