@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Set up and run the whole test suite: lint, format check, type check (hri_core), pytest.
+# Set up and run the whole test suite: lint, format check, type check (mypy: pyproject files), pytest.
 # Extra arguments go to pytest. A run that collects no test fails (pytest exit code 5).
 set -euo pipefail
 cd "$(dirname "$0")/.."
