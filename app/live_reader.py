@@ -9,11 +9,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from hri_core.errors import ConfigError
+
+if TYPE_CHECKING:
+    from hri_core.telemetry import LaneTelemetry
 
 WINDOW_S = 20.0  # [s] telemetry kept per lane (ring buffer)
 
@@ -56,7 +59,7 @@ class TelemetryReader:
         end = ticks % self.capacity
         return np.arange(end - n, end) % self.capacity if n > 0 else np.zeros(0, int)
 
-    def _lane_telemetry(self, name: str, lane: Any, rows: np.ndarray) -> Any:
+    def _lane_telemetry(self, name: str, lane: Any, rows: np.ndarray) -> LaneTelemetry:
         from hri_core.run import axis_names
         from hri_core.telemetry import LaneTelemetry
 
@@ -70,7 +73,7 @@ class TelemetryReader:
             axis_names=axis_names(self.info.n_human),
         )
 
-    def telemetry(self, seconds: float = WINDOW_S) -> dict[str, Any]:
+    def telemetry(self, seconds: float = WINDOW_S) -> dict[str, LaneTelemetry]:
         """The last ``seconds`` of both lanes, oldest first (copies)."""
         with self.lock:
             idx = self._window_index(seconds, self.tick_count)

@@ -12,14 +12,19 @@ from __future__ import annotations
 import shutil
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import grimp
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ("hri_core", "app")
-# Leaving the core (helper 13-pack's move): its checks <-> grader cycle goes with it.
-NOT_YET = ("hri_core.labs",)
+# the packages the contracts cover (one list, in pyproject.toml)
+PACKAGES = tuple(
+    tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["importlinter"]["root_packages"]
+)
+# The labs (leaving the core as hri_labs) still have one cycle, checks <-> grader (the
+# check registry and the checks that register in it): exempt until it is broken.
+NOT_YET = ("hri_core.labs", "hri_labs")
 
 
 def _lint_imports() -> str:
