@@ -34,7 +34,7 @@ if TYPE_CHECKING:
     from hri_core.telemetry_layout import Layout
 
     from .live_params import LiveParams, ParamsUpdate
-    from .live_reader import Recording
+    from .live_reader import LaneSlot, Recording
 
 # One lane's newest telemetry record: a key per field of
 # :data:`hri_core.telemetry_layout.FIELD_NAMES` (a list of floats, ``None`` where not
@@ -64,7 +64,9 @@ class _LatestRequired(TypedDict):
     units: Units
     autoplay: str | None  # the scenario being played
     recording: str | None  # the id of the running recording
-    lanes: dict[str, LaneRecord]  # empty before the first tick
+    # the lane each arm runs, by slot ("fixed": left, "intent": right): LaneSlot.as_dict
+    slots: dict[str, dict[str, str]]
+    lanes: dict[str, LaneRecord]  # by slot; empty before the first tick
 
 
 # (total=False rather than NotRequired: the keys are then right at run time too, where
@@ -168,7 +170,11 @@ class LiveSessionLike(LiveQueries, LiveCommands, Protocol):
     @property
     def lock(self) -> AbstractContextManager[Any]: ...  # groups reads that belong together
     @property
-    def lanes(self) -> Mapping[str, LaneRows]: ...
+    def lanes(self) -> Mapping[str, LaneRows]: ...  # by slot: "fixed" (left), "intent" (right)
+    @property
+    def slots(self) -> dict[str, LaneSlot]: ...  # the lane each slot runs
+    @property
+    def lane_catalogue(self) -> dict[str, LaneSlot]: ...  # the lanes a slot may run
     @property
     def generation(self) -> int: ...  # counts the (re)builds of the lanes
     @property

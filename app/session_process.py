@@ -51,7 +51,7 @@ from .live_protocol import (
     PlayStarted,
     StatsSnapshot,
 )
-from .live_reader import HandleBusy, Recording, TelemetryReader
+from .live_reader import HandleBusy, LaneSlot, Recording, TelemetryReader
 
 if TYPE_CHECKING:
     from hri_core.plants.base import PlantInfo
@@ -199,6 +199,8 @@ class _Host:
                 "capacity": s.capacity,
                 "info": s.info,
                 "home": s.home.copy(),
+                "slots": dict(s.slots),
+                "lane_catalogue": dict(s.lane_catalogue),
                 "pid": os.getpid(),
                 "lanes": {
                     name: {
@@ -545,6 +547,14 @@ class SessionProcess(TelemetryReader):
     @property
     def home(self) -> np.ndarray:
         return self._current()["home"]
+
+    @property
+    def slots(self) -> dict[str, LaneSlot]:
+        return self._current()["slots"]
+
+    @property
+    def lane_catalogue(self) -> dict[str, LaneSlot]:
+        return self._current()["lane_catalogue"]
 
     # ------------------------------------------------------------------ status vector
     def _stat(self, name: str) -> float:
