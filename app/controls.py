@@ -25,9 +25,12 @@ import viser
 from hri_core.errors import ConfigError
 
 from .display import fmt
+from .live_protocol import LatestSnapshot, LiveSessionLike, StatsSnapshot
 from .panels import WINDOW_S, LaneHistory, lane_text, step_for
 from .viz_assets import HEX
 
+# viser 1.1.1 declares GuiInputHandle.value's setter apart from its getter, so mypy takes
+# the property for read-only: each assignment of a handle's value carries an ignore.
 MESSAGE_TTL_S = 20.0  # [s] an informational message stays this long
 # (field, label, hint, unit panda, unit wrist)
 PARAM_FIELDS: tuple[tuple[str, str, str, str, str], ...] = (
@@ -112,8 +115,8 @@ class ControlPanel:
     def __init__(
         self,
         server: viser.ViserServer,
-        session: Any,
-        stats: Callable[[], dict],
+        session: LiveSessionLike,
+        stats: Callable[[], StatsSnapshot],
         on_robot_change: Callable[[], None],
         hist: Callable[[], dict[str, LaneHistory]],
         on_reset_view: Callable[[Any], None] | None = None,
@@ -157,6 +160,7 @@ class ControlPanel:
             self.field_msg: dict[str, Any] = {}
             for key, label, hint, _u1, _u2 in PARAM_FIELDS:
                 val = getattr(p, key)
+                h: viser.GuiNumberHandle[int] | viser.GuiNumberHandle[float]
                 if key == "p":
                     h = gui.add_number(label, int(val), step=1, hint=hint)
                 else:
@@ -180,14 +184,14 @@ class ControlPanel:
 
         # Collapsed by default: expanded, it would push Apply below a 1366×768 window.
         with gui.add_folder("Arms' lanes & the human", expand_by_default=False):
-            names = tuple(session.lane_catalogue) or ("fixed",)
+            lane_names = tuple(session.lane_catalogue) or ("fixed",)
             self.lane_dd: dict[str, Any] = {}
             for slot, label, hint in (
                 ("fixed", "Left arm", "the lane the left-hand arm runs"),
                 ("intent", "Right arm", "the lane the right-hand arm runs"),
             ):
                 self.lane_dd[slot] = gui.add_dropdown(
-                    label, names, initial_value=session.slots[slot].name, hint=hint
+                    label, lane_names, initial_value=session.slots[slot].name, hint=hint
                 )
                 self.field_msg[SLOT_KEYS[slot]] = gui.add_markdown("", visible=False)
             self.trade_md = gui.add_markdown(trade_off_text(session.slots))
@@ -314,7 +318,7 @@ class ControlPanel:
             self.session.update_params({"robot": robot})
         except ConfigError as exc:
             self.error(str(exc))
-            self.robot_dd.value = self.session.robot
+            self.robot_dd.value = self.session.robot  # type: ignore[misc]  # viser: see the top
             return
         self.on_robot_change()
         self._sync_params(force=True)
@@ -434,11 +438,11 @@ class ControlPanel:
                     h.step = step_for(new)
             self._synced[key] = new
         if force or self.inner_dd.value == self._synced.get("inner_loop", self.inner_dd.value):
-            self.inner_dd.value = p.inner_loop
+            self.inner_dd.value = p.inner_loop  # type: ignore[misc]  # viser: see the top
         self._synced["inner_loop"] = p.inner_loop
         teach = bool(getattr(p, "teaching_mode", False))
         if force or self.teach_cb.value == self._synced.get("teaching_mode", teach):
-            self.teach_cb.value = teach
+            self.teach_cb.value = teach  # type: ignore[misc]  # viser: see the top
         self._synced["teaching_mode"] = teach
         self._sync_lanes()
         panda = self.session.robot == "panda"
@@ -471,12 +475,12 @@ class ControlPanel:
         if self.trade_md.content != text:
             self.trade_md.content = text
 
-    def _sync_autoplay(self, lat: dict[str, Any]) -> None:
+    def _sync_autoplay(self, lat: LatestSnapshot) -> None:
         """The dropdown and the message follow the server's autoplay, whoever started it."""
         now_playing = lat.get("autoplay")
         if now_playing and now_playing != self._seen_autoplay:  # started elsewhere
             if now_playing in self.descriptions and self.scenario_dd.value != now_playing:
-                self.scenario_dd.value = now_playing
+                self.scenario_dd.value = now_playing  # type: ignore[misc]  # viser: see the top
                 self.scenario_md.content = self._describe(now_playing)
             self.info(f"playing {now_playing} (started through the API or another view)", math.inf)
             self._msg_autoplay = now_playing
@@ -487,13 +491,13 @@ class ControlPanel:
             self.msg_md.content = ""
             self._msg_until = math.inf
 
-    def update(self, lat: dict[str, Any]) -> None:
+    def update(self, lat: LatestSnapshot) -> None:
         """Status line, flags, button states (called by the 20 Hz panel refresh) from
         ``lat`` = ``session.latest()``."""
         s = self.session
         self._sync_pause()
         if self.robot_dd.value != s.robot:
-            self.robot_dd.value = s.robot
+            self.robot_dd.value = s.robot  # type: ignore[misc]  # viser: see the top
         self._sync_params()
         self._sync_autoplay(lat)
         rec_running = s.recording is not None

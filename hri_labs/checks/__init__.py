@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import importlib
 
-from ..grader import Check
+from ..context import Check
 
 
 def checks_for(lab: int) -> list[Check]:

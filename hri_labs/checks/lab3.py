@@ -18,7 +18,8 @@ import numpy as np
 from hri_core.errors import ConfigError
 
 from ..common import build, fmt, panda_data, run, wrist_data
-from ..grader import Check, CheckFailed, Context
+from ..context import Check, Context
+from ..errors import CheckFailed
 from ..rbf_design import (
     INPUT_NAMES,
     Design,

@@ -27,7 +27,8 @@ from hri_core.run import build_lanes
 from hri_core.schedules import schedule_value
 
 from ..common import as_array, build, fmt, run, wrist_data
-from ..grader import Check, CheckFailed, Context
+from ..context import Check, Context
+from ..errors import CheckFailed
 
 LAMBDA = 1e-3  # damping of the pseudo-inverse (AdaptiveParams.damping default)
 MAX_TV = 10.0  # [N·m/s] total variation of τ per second counted as chattering

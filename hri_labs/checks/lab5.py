@@ -17,7 +17,8 @@ from hri_core.errors import ConfigError
 from hri_core.scenario import replay_scenario
 
 from ..common import base_data, fmt
-from ..grader import Check, CheckFailed, Context
+from ..context import Check, Context
+from ..errors import CheckFailed
 from ..recording import RecordingData, RecordingError, read_recording
 
 MIN_LENGTH = 3.0  # [s]
