@@ -2,8 +2,8 @@
 
 The numerical blocks (limb, estimator, impedance reference, controllers, safety) are
 plain functions on numpy arrays, compiled with numba so that a lane step costs a few
-microseconds instead of the ~60 µs a numpy-call-per-operation loop costs (DESIGN.md,
-"Facts measured"). ``NUMBA_DISABLE_JIT=1`` runs them as ordinary Python for debugging.
+microseconds instead of the ~60 µs a numpy-call-per-operation loop costs (docs/design.md,
+"Measured facts"). ``NUMBA_DISABLE_JIT=1`` runs them as ordinary Python for debugging.
 
 Compiled kernels are cached on disk. numba keys a cached function on its own file only,
 so a kernel that calls a kernel of another file would keep a stale copy after that file
@@ -28,8 +28,6 @@ def _cache_dir() -> Path:
     root = Path(__file__).resolve().parent
     h = hashlib.sha256()
     for src in sorted(root.rglob("*.py")):
-        if "labs" in src.relative_to(root).parts:  # no kernels there: edits need no recompile
-            continue
         h.update(src.relative_to(root).as_posix().encode())
         h.update(src.read_bytes())
     base = Path(os.environ.get("HRI_NUMBA_CACHE", Path.home() / ".cache" / "hri-intent"))

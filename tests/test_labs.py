@@ -5,14 +5,14 @@ one-line message, and every command of every handout runs as written.
 How the handout commands are run: every line of every ```bash block of
 ``docs/labs/*.md`` is one command, run by bash in a sandbox (a temporary folder with
 ``scenarios`` and ``docs`` linked in, so ``labwork/`` and ``runs/`` land there). ``hri``
-is ``<venv>/bin/hri``; ``hri lab`` becomes ``<venv>/bin/python -m hri_core.labs`` unless
+is ``<venv>/bin/hri``; ``hri lab`` becomes ``<venv>/bin/python -m hri_labs`` unless
 ``hri lab --help`` works (the ``lab`` command is not wired into ``hri`` yet). As the
 handouts document, ``hri run`` gets ``--duration 2`` when it has no ``--duration``, and
 ``HRI_LAB_QUICK=1`` is set. Every command must exit 0, except ``hri lab check N --file
 labwork/...`` on the copied, unfinished starter, which may exit 1 (never with a
 traceback). Lines marked ``# browser`` need ``hri serve``: :func:`test_browser_commands`
-starts it (default ports 8000/8080, stopped again by its pid) and runs them; it skips,
-with the reason, when the server cannot start.
+starts it (default ports 8000/8080, stopped again by its pid) and runs them; when the
+server cannot start it skips with the reason, or fails in CI (``CI=true``).
 """
 
 from __future__ import annotations
@@ -32,10 +32,10 @@ from pathlib import Path
 
 import pytest
 
-from hri_core.labs import DOCS_DIR, LABS, STARTERS_DIR
-from hri_core.labs import cli as lab_cli
-from hri_core.labs.build_pages import STATIC_LABS, STYLE_SHEET, render_all
-from hri_core.labs.recording import write_sample_recording
+from hri_labs import DOCS_DIR, LABS, STARTERS_DIR
+from hri_labs import cli as lab_cli
+from hri_labs.build_pages import STATIC_LABS, STYLE_SHEET, render_all
+from hri_labs.recording import write_sample_recording
 
 from .helpers import REPO
 from .lab_submissions import CORRECT, write
@@ -72,7 +72,7 @@ def _hri_lab_prefix() -> str:
     res = subprocess.run([str(HRI), "lab", "--help"], capture_output=True, text=True, check=False)
     if res.returncode == 0:
         return f"{HRI} lab"
-    return f"{VENV_BIN / 'python'} -m hri_core.labs"
+    return f"{VENV_BIN / 'python'} -m hri_labs"
 
 
 HRI_LAB = _hri_lab_prefix()
@@ -152,6 +152,7 @@ def handout_runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
 
 
 # ------------------------------------------------------------------------------ handouts
+@pytest.mark.slow
 @pytest.mark.parametrize("name", HANDOUTS)
 def test_handout_commands_run_as_written(name: str, handout_runs: dict[str, object]) -> None:
     runs = handout_runs[name]
@@ -176,6 +177,7 @@ def test_grader_accepts_correct_submissions(
     assert "FAIL" not in out
 
 
+@pytest.mark.slow
 def test_grader_accepts_the_sample_recording(handout_runs: dict[str, object]) -> None:
     """docs/labs/README.md's instructor block grades lab 5's generated sample recording
     with a fresh pack: a graded verdict."""
@@ -204,7 +206,7 @@ def test_static_pages_match_the_handouts() -> None:
     assert STYLE_SHEET.is_file()  # the stylesheet every page links
     for name, text in pages.items():
         assert (STATIC_LABS / name).read_text(encoding="utf-8") == text, (
-            f"static/labs/{name} is out of date: python -m hri_core.labs.build_pages"
+            f"static/labs/{name} is out of date: python -m hri_labs.build_pages"
         )
     index = pages["index.html"]
     for n in LABS:
@@ -218,7 +220,7 @@ def test_sample_recording_is_made_by_code(tmp_path: Path) -> None:
     out = write_sample_recording(tmp_path / "sample.csv")
     shipped = STARTERS_DIR / "lab5_sample_recording.csv"
     assert out.read_bytes() == shipped.read_bytes(), (
-        "regenerate: python -m hri_core.labs.recording docs/labs/starters/lab5_sample_recording.csv"
+        "regenerate: python -m hri_labs.recording docs/labs/starters/lab5_sample_recording.csv"
     )
 
 
@@ -228,11 +230,33 @@ def test_lab_list(capsys: pytest.CaptureFixture[str]) -> None:
     out = capsys.readouterr().out
     for n, info in LABS.items():
         assert f"{n}    {info.title}" in out
+    folder = re.search(r"^starters: (\S+)/ ", out, re.M)
+    assert folder, out  # where the starters are: the checkout's or the installed ones
+    for info in LABS.values():
+        assert (Path(folder.group(1)) / info.starter).is_file(), info.starter
+
+
+def test_lab_start_copies_the_starters_and_never_overwrites(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert lab("start", "4", "--dir", str(tmp_path / "mine")) == 0
+    out = capsys.readouterr().out
+    copied = sorted(p.name for p in (tmp_path / "mine").iterdir())
+    assert copied == ["lab4_phi.py", "lab4_wrist_robust.toml"], out
+    for name in copied:
+        assert (tmp_path / "mine" / name).read_bytes() == (STARTERS_DIR / name).read_bytes()
+    assert "hri lab check 4 --file" in out
+    (tmp_path / "mine" / "lab4_phi.py").write_text("# my work\n", encoding="utf-8")
+    assert lab("start", "4", "--dir", str(tmp_path / "mine")) == 2
+    assert "already exists (not overwritten" in capsys.readouterr().out
+    assert (tmp_path / "mine" / "lab4_phi.py").read_text(encoding="utf-8") == "# my work\n"
+    assert lab("start", "9") == 2
+    assert "error: no lab 9" in capsys.readouterr().out
 
 
 def test_python_m_entry_point() -> None:
     res = subprocess.run(
-        [sys.executable, "-m", "hri_core.labs", "list"], capture_output=True, text=True, check=False
+        [sys.executable, "-m", "hri_labs", "list"], capture_output=True, text=True, check=False
     )
     assert res.returncode == 0 and "Designing the RBF network" in res.stdout, res.stderr
 
@@ -269,11 +293,11 @@ def test_bad_input_is_exit_code_2(tmp_path: Path, capsys: pytest.CaptureFixture[
 
 
 def test_syntax_error_in_a_child_run_is_one_line(tmp_path: Path) -> None:
-    """The same through ``python -m hri_core.labs`` (what ``hri lab`` will run)."""
+    """The same through ``python -m hri_labs`` (what ``hri lab`` will run)."""
     bad = tmp_path / "lab4.py"
     bad.write_text("import numpy as np\ndef phi(J, Jdot, qd, xr_dot, xr_ddot)\n    return 0\n")
     res = subprocess.run(
-        [sys.executable, "-m", "hri_core.labs", "check", "4", "--file", str(bad)],
+        [sys.executable, "-m", "hri_labs", "check", "4", "--file", str(bad)],
         capture_output=True, text=True, check=False,
     )  # fmt: skip
     assert res.returncode == 2
@@ -294,7 +318,7 @@ def test_endless_loop_fails_one_check_and_the_rest_still_run(tmp_path: Path) -> 
         + "    return _ref(W, S, f, alpha, dt, dead_zone)\n"
     )
     res = subprocess.run(
-        [sys.executable, "-m", "hri_core.labs", "check", "2", "--file", str(f), "--duration=1.5"],
+        [sys.executable, "-m", "hri_labs", "check", "2", "--file", str(f), "--duration=1.5"],
         capture_output=True, text=True, check=False,
         env=dict(os.environ, HRI_LAB_TIMEOUT="6"),
     )  # fmt: skip
@@ -537,12 +561,16 @@ def run_browser_commands(root: Path) -> list[Ran] | str:
     return ran
 
 
+@pytest.mark.slow
 def test_browser_commands(handout_runs: dict[str, object]) -> None:
     """The handouts' ``# browser`` lines ran against a live ``hri serve`` (see
-    :func:`run_browser_commands`), which also serves the lab pages; skipped, with the
-    reason, if it could not start."""
+    :func:`run_browser_commands`), which also serves the lab pages. If the server could
+    not start this is skipped, with the reason, on a developer's machine, and fails in
+    CI (``CI=true``), where nothing may hide it."""
     runs = handout_runs["browser"]
     if isinstance(runs, str):
+        if os.environ.get("CI", "").lower() in ("1", "true", "yes"):
+            pytest.fail(f"CI=true: the labs' server must start: {runs}")
         pytest.skip(runs)
     assert isinstance(runs, list) and runs
     for r in runs:

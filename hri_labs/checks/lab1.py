@@ -14,9 +14,11 @@ from typing import Any
 
 import numpy as np
 
-from ...limb import limb_force as limb_kernel
+from hri_core.limb import limb_force as limb_kernel
+
 from ..common import as_array, fmt, rms, run, wrist_data
-from ..grader import Check, CheckFailed, Context
+from ..context import Check, Context
+from ..errors import CheckFailed
 
 REST_HINT = (
     "with a fixed rest the target spring is G_d (x − x0): x0, the start position, for all "
