@@ -4,7 +4,7 @@ over its gains) and of both intention policies (over α), on the wrist and the P
 populations. Runs (or resumes) the six ``studies/pareto_*.toml`` studies, each with its
 own report, then writes ``docs/figures/pareto.png`` and ``OUT/pareto.json``.
 
-    .venv/bin/python benchmarks/pareto.py --workers 2              # ~40 min on 2 cores
+    .venv/bin/python benchmarks/pareto.py --workers 2              # ~30 min on 2 shared cores
     .venv/bin/python benchmarks/pareto.py --only-plot              # from finished studies
 
 A setting's point is the median over its subjects of each metric. A setting is marked
