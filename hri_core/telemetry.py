@@ -187,18 +187,27 @@ class RunResult:
             ("tracking RMSE", "tracking_rmse", unit_x),
             ("time to target", "time_to_target_s", "s"),
             ("impedance error RMS", "impedance_error_rms", unit_f),
+            # the other side of the trade-off (metrics.py: formulas and sources)
+            ("tremor transmission", "tremor_transmission", "-"),
+            ("overshoot", "overshoot", unit_x),
+            ("settling error", "settling_error", unit_x),
+            ("RMS jerk", "rms_jerk", f"{unit_x}/s³"),
         ]
         names = list(s["lanes"])
+        w = max(14, *(len(n) + 2 for n in names))  # [chars] one column per lane
         lines = [
             f"scenario: {s['scenario']}",
-            f"{'metric':<24}" + "".join(f"{n:>14}" for n in names) + "   unit",
+            f"{'metric':<24}" + "".join(f"{n:>{w}}" for n in names) + "   unit",
         ]
         for label, key, unit in rows:
             cells = []
             for n in names:
                 v = s["lanes"][n].get(key)
-                cells.append(f"{'—':>14}" if v is None else f"{v:>14.4g}")
+                cells.append(f"{'—':>{w}}" if v is None else f"{v:>{w}.4g}")
             lines.append(f"{label:<24}" + "".join(cells) + f"   {unit}")
+        stable = ["yes" if s["lanes"][n].get("stability", {}).get("stable", True) else "NO"
+                  for n in names]  # fmt: skip
+        lines.append(f"{'stable (no chatter)':<24}" + "".join(f"{v:>{w}}" for v in stable) + "   -")
         # each lane's effort against the fixed-rest baseline, in that lane's column
         for label, key in (
             ("peak |f| / fixed", "peak_abs_force"),
@@ -208,7 +217,7 @@ class RunResult:
             vals = [s["ratios"].get(f"{key}_{n}_over_fixed") for n in names]
             if all(v is None for v in vals):
                 continue
-            ratio_cells = "".join(f"{'—':>14}" if v is None else f"{v:>14.3f}" for v in vals)
+            ratio_cells = "".join(f"{'—':>{w}}" if v is None else f"{v:>{w}.3f}" for v in vals)
             lines.append(f"{label:<24}{ratio_cells}   ratio")
         return "\n".join(lines)
 

@@ -109,14 +109,16 @@ def test_metric_table_rows_are_named_and_aligned(tmp_path) -> None:  # type: ign
         "RMS f / fixed",
         "human work / fixed",
     ]
-    # every row: a 24-character label, then one 14-character right-aligned cell per lane
+    # every row: a 24-character label, then one right-aligned cell per lane, as wide as
+    # the longest lane name needs (at least 14 characters)
     names = table[0][24:].split()[:-1]  # the lanes (the last word is "unit")
     assert names[0] == "fixed" and len(names) >= 2
-    edge = 24 + 14 * len(names)
+    w = max(14, *(len(n) + 2 for n in names))
+    edge = 24 + w * len(names)
     for ln in table[1:]:
         for k in range(len(names)):
-            cell = ln[24 + 14 * k : 24 + 14 * (k + 1)]
-            assert len(cell) == 14 and cell[-1] != " " and cell[0] == " ", (k, ln)
+            cell = ln[24 + w * k : 24 + w * (k + 1)]
+            assert len(cell) == w and cell[-1] != " " and cell[0] == " ", (k, ln)
         assert ln[edge : edge + 3] == "   ", ln
 
 
