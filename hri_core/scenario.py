@@ -552,7 +552,9 @@ class Scenario:
                     spec = ScenarioFile.model_validate(data)
                 except ValidationError as exc:
                     err = _format_validation(exc)
-                    raise ConfigError(str(err), key=f"lanes.{name}.set") from None
+                    raise ConfigError(
+                        f"lane {name!r} (with its own set): {err}", key=f"lanes.{name}.set"
+                    ) from None
             out[name] = (lane.rest, spec)
         return out
 

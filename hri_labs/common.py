@@ -19,10 +19,19 @@ from .errors import CheckFailed
 _BASE_CACHE: dict[str, dict[str, Any]] = {}
 
 
+# The lanes the labs' checks are about: the paper's comparison. The shipped scenarios
+# also run the robust policy and the baselines, which no check grades.
+LAB_LANES = ("fixed", "intent")
+
+
 def base_data(name: str) -> dict[str, Any]:
-    """A deep copy of a shipped scenario's table (``base`` resolved)."""
+    """A deep copy of a shipped scenario's table (``base`` resolved), with the lanes
+    :data:`LAB_LANES` only."""
     if name not in _BASE_CACHE:
-        _BASE_CACHE[name] = load_scenario_data(SCENARIO_DIR / name)
+        data = load_scenario_data(SCENARIO_DIR / name)
+        lanes = data.get("lanes", {})
+        data["lanes"] = {k: lanes[k] for k in LAB_LANES if k in lanes} or lanes
+        _BASE_CACHE[name] = data
     return copy.deepcopy(_BASE_CACHE[name])
 
 

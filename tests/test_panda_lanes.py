@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from hri_core.rest_policy import MOVING_REST
 from hri_core.run import build_lanes, run_scenario
 from hri_core.safety import FLAG_BAD_FORCE, FLAG_FORCE_CAP, FLAG_WORKSPACE
 from hri_core.scenario import load_scenario
@@ -94,7 +95,7 @@ def test_nan_force_and_far_target_are_contained() -> None:
         f = rows[:, sl["f"]]
         assert np.linalg.norm(f, axis=1).max() <= sc.spec.limb.force_cap + 1e-9
         assert int(rows[-1, sl["sim_warnings"]][0]) == 0
-        assert np.all(np.isfinite(rows[:, sl["x_hat"]])) or lane.name == "fixed"
+        assert np.all(np.isfinite(rows[:, sl["x_hat"]])) or lane.config.rest not in MOVING_REST
 
 
 def test_force_cap_bounds_a_runaway_target() -> None:
