@@ -17,7 +17,7 @@ from hri_core.errors import ConfigError
 from hri_core.metrics import jerk_metrics, target_precision, tremor_transmission
 from hri_core.rest_policy import RestParams, VariableAdmittanceParams, va_damping
 from hri_core.run import run_scenario
-from hri_core.scenario import load_scenario
+from hri_core.scenario import SCENARIO_DIR, Scenario, load_scenario, load_scenario_data
 from hri_core.study.engines import InlineEngine
 from hri_core.study.results import read_table
 from hri_core.study.runner import run_study
@@ -76,8 +76,16 @@ def test_variable_admittance_parameters_are_checked() -> None:
     with pytest.raises(ConfigError) as e:
         RestParams.from_tables({"no_such_policy": {}})
     assert e.value.key == "rest_params.no_such_policy"
-    with pytest.raises(ConfigError) as e:  # a spring to the rest position: not an admittance
-        load_scenario("paper_time_varying", ["impedance.G_d=[0.01]"]).build_lane_configs()
+    # the shipped baselines are pure admittances whatever G_d the other lanes use...
+    configs = load_scenario("paper_time_varying", ["impedance.G_d=[0.01]"]).build_lane_configs()
+    assert configs["fixed"].impedance.G_d == (0.01,)
+    assert configs["variable_admittance"].impedance.G_d == (0.0,)
+    assert configs["fixed_low"].impedance.G_d == (0.0,)
+    # ...and a variable-admittance lane given a spring to its rest position is refused
+    data = load_scenario_data(SCENARIO_DIR / "paper_time_varying.toml")
+    data["lanes"]["variable_admittance"]["set"]["impedance.G_d"] = [0.01]
+    with pytest.raises(ConfigError) as e:
+        Scenario.from_dict(data, SCENARIO_DIR).build_lane_configs()
     assert "impedance.G_d: variable admittance" in str(e.value)
 
 
