@@ -292,8 +292,7 @@ class LiveSession(TelemetryReader):
             if "robot" in changes and changes["robot"] != self.robot:
                 base = load_scenario(self.scenario_dir / BASE_SCENARIO[changes["robot"]])
                 defaults = params_from_scenario(changes["robot"], base).model_dump()
-                keep = {k: getattr(self.target_params, k) for k in ("left_lane", "right_lane")}
-                merged = defaults | keep | changes  # the arms keep their lanes
+                merged = defaults | self._kept_lanes(base) | changes
             new = LiveParams.model_validate(merged)
         except ValidationError as exc:
             err = exc.errors()[0]
@@ -315,6 +314,13 @@ class LiveSession(TelemetryReader):
             self.message = f"ramping {', '.join(sorted(self._ramp)) or 'nothing'}"
         return new
 
+    def _kept_lanes(self, base: Scenario) -> dict[str, str]:
+        """On a robot switch the arms keep their lanes, where ``base`` (the other robot's
+        base scenario) has them; otherwise they take its defaults."""
+        names = base.lane_names()
+        cur = self.target_params
+        return {k: getattr(cur, k) for k in ("left_lane", "right_lane") if getattr(cur, k) in names}
+
     def scenario_names(self) -> list[str]:
         return sorted(p.stem for p in self.scenario_dir.glob("*.toml"))
 
@@ -327,15 +333,9 @@ class LiveSession(TelemetryReader):
         robot = sc.spec.plant.kind
         if robot != self.robot:
             base = load_scenario(self.scenario_dir / BASE_SCENARIO[robot])
-            params = params_from_scenario(robot, base)
-            lanes = base.lane_names()
-            keep = {
-                k: getattr(self.target_params, k)
-                for k in ("left_lane", "right_lane")
-                if getattr(self.target_params, k) in lanes
-            }
+            params = params_from_scenario(robot, base).model_copy(update=self._kept_lanes(base))
             with self.lock:
-                self._build(robot, params.model_copy(update=keep))  # the arms keep their lanes
+                self._build(robot, params)
         # the path is computed outside the lock: physics keeps ticking meanwhile
         t = np.arange(0.0, sc.duration, self.dt)
         path = sc.intention(tuple(float(v) for v in self.home)).sample(t)

@@ -23,23 +23,13 @@ sys.path.insert(0, str(REPO))
 
 from hri_labs.batch import run_batch  # noqa: E402
 from hri_labs.pack import init_pack, load_pack  # noqa: E402
-from tests.lab_submissions import LAB2, write  # noqa: E402
-
-
-def make_submissions(folder: Path) -> None:
-    for i in range(7):
-        write(folder, 2, name=f"student{i:02d}.py")
-    write(folder, 2, LAB2.replace("return W + dt * alpha", "return W - dt * alpha"),
-          name="student07.py")  # fmt: skip
-    write(folder, 2, "def update_weights(W, S, f, alpha, dt, dead_zone=0.0)\n", name="broken.py")
-    write(folder, 2, LAB2.replace("    W = np.asarray", "    while True:\n        pass\n    W = "
-                                  "np.asarray"), name="loop.py")  # fmt: skip
+from tests.lab_submissions import write_batch_of_ten  # noqa: E402
 
 
 def once(jobs: int) -> tuple[float, list[dict]]:
     with tempfile.TemporaryDirectory() as d:
         root = Path(d)
-        make_submissions(root / "subs")
+        write_batch_of_ten(root / "subs")
         pack = load_pack(init_pack(root / "pack").root)  # default: 60 s per check
         t0 = time.perf_counter()
         rows = run_batch(2, root / "subs", pack, root / "out", say=lambda *a: None, jobs=jobs)

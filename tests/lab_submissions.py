@@ -81,3 +81,16 @@ def write(folder: Path, lab: int, text: str | None = None, name: str | None = No
     path = folder / (name or NAMES[lab])
     path.write_text(CORRECT[lab] if text is None else text, encoding="utf-8")
     return path
+
+
+def write_batch_of_ten(folder: Path) -> None:
+    """Ten lab-2 submissions as an instructor's folder might hold them: 7 correct, one
+    with the wrong sign, one that does not parse, one endless loop (the batch grading
+    test and benchmarks/bench_lab_batch.py grade this folder)."""
+    for i in range(7):
+        write(folder, 2, name=f"student{i:02d}.py")
+    write(folder, 2, LAB2.replace("return W + dt * alpha", "return W - dt * alpha"),
+          name="student07.py")  # fmt: skip
+    write(folder, 2, "def update_weights(W, S, f, alpha, dt, dead_zone=0.0)\n", name="broken.py")
+    write(folder, 2, LAB2.replace("    W = np.asarray", "    while True:\n        pass\n    W = "
+                                  "np.asarray"), name="loop.py")  # fmt: skip

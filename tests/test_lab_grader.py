@@ -20,7 +20,7 @@ from hri_labs.build_pages import PageError, md_to_html
 from hri_labs.grader import grade
 from hri_labs.pack import init_pack, load_pack
 
-from .lab_submissions import CORRECT, LAB2, write
+from .lab_submissions import CORRECT, LAB2, write, write_batch_of_ten
 
 
 def _check(n: int, path: Path, capsys: pytest.CaptureFixture[str], *extra: str) -> tuple[int, str]:
@@ -207,13 +207,7 @@ def test_the_pack_grades_its_reference_solution(
 # ------------------------------------------------------------------------------ batch
 def test_batch_grading_ten_submissions(tmp_path: Path) -> None:
     subs = tmp_path / "subs"
-    for i in range(7):
-        write(subs, 2, name=f"student{i:02d}.py")
-    write(subs, 2, LAB2.replace("return W + dt * alpha", "return W - dt * alpha"),
-          name="student07.py")  # fmt: skip
-    write(subs, 2, "def update_weights(W, S, f, alpha, dt, dead_zone=0.0)\n", name="broken.py")
-    write(subs, 2, LAB2.replace("    W = np.asarray", "    while True:\n        pass\n    W = "
-                                "np.asarray"), name="loop.py")  # fmt: skip
+    write_batch_of_ten(subs)
     pack = init_pack(tmp_path / "pack")
     toml = (pack.root / "pack.toml").read_text().replace("timeout = 60.0", "timeout = 20.0")
     (pack.root / "pack.toml").write_text(toml)
