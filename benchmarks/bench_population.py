@@ -5,6 +5,8 @@ command that reruns each.
 
     .venv/bin/python benchmarks/bench_population.py populations/wrist.toml --out runs/pop_wrist
     .venv/bin/python benchmarks/bench_population.py populations/panda.toml -n 40
+    .venv/bin/python benchmarks/bench_population.py populations/panda.toml \
+        --set assist.mass_ratio=0.5 --lanes fixed,intent_robust   # one point of a trade-off
 
 A finding, not a target: it prints what it measured. Subjects run in a pool of worker
 processes (``--workers``, default: one per core)."""
@@ -27,17 +29,23 @@ from hri_core.population import Population, load_population
 from hri_core.run import run_scenario
 
 _POP: Population | None = None
+_SET: list[str] = []
+_LANES: list[str] | None = None
 
 
-def _init(path: str) -> None:
-    global _POP
+def _init(path: str, overrides: list[str], lanes: list[str] | None) -> None:
+    global _POP, _SET, _LANES
     _POP = load_population(path)
+    _SET, _LANES = overrides, lanes
 
 
 def run_subject(index: int) -> dict[str, Any]:
     assert _POP is not None
     subj = _POP.subject(index)
-    lanes = run_scenario(subj.scenario()).summary()["lanes"]
+    sc = subj.scenario()
+    if _SET:
+        sc = sc.with_overrides(_SET)
+    lanes = run_scenario(sc, lanes=_LANES).summary()["lanes"]
     fixed = lanes["fixed"]
     out: dict[str, Any] = {"index": index, "id": subj.id, "behaviour": subj.behaviour}
     for name, m in lanes.items():
@@ -72,15 +80,31 @@ def main() -> None:
     ap.add_argument("-n", type=int, default=None, help="subjects (default: the file's n)")
     ap.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     ap.add_argument("--out", type=Path, default=None, help="folder for results and subjects")
+    ap.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="a dotted override applied to every subject (repeatable), e.g. assist.mass_ratio=0.5",
+    )
+    ap.add_argument(
+        "--lanes", default=None, help="comma-separated lanes (default: all; must include fixed)"
+    )
     args = ap.parse_args()
+    lanes = args.lanes.split(",") if args.lanes else None
+    if lanes is not None and "fixed" not in lanes:
+        ap.error("--lanes must include fixed: every ratio is to the fixed lane")
     pop = load_population(args.population)
     n = pop.spec.n if args.n is None else args.n
     t0 = time.perf_counter()
-    with get_context("spawn").Pool(args.workers, _init, (args.population,)) as pool:
+    with get_context("spawn").Pool(args.workers, _init, (args.population, args.set, lanes)) as pool:
         rows = sorted(pool.imap_unordered(run_subject, range(n)), key=lambda r: r["index"])
     wall = time.perf_counter() - t0
     lanes = [k for k in rows[0] if k not in ("index", "id", "behaviour")]
     print(f"population {pop.name}: {n} subjects, {wall:.0f} s on {args.workers} workers")
+    sets = "".join(f" --set {kv}" for kv in args.set)
+    if sets:
+        print(f"every subject with{sets}")
     print(
         f"{'lane':<15}{'pass':>7}{'peak med':>10}{'peak p95':>10}{'work med':>10}{'work p95':>10}"
     )
@@ -98,7 +122,7 @@ def main() -> None:
         print(f"worst for {lane}:")
         for r in worst:
             cmd = (
-                f"hri run {out / 'subjects' / (r['id'] + '.toml')}"
+                f"hri run {out / 'subjects' / (r['id'] + '.toml')}{sets}"
                 if out
                 else f"subject {r['index']}"
             )

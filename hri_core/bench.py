@@ -109,6 +109,8 @@ def _component_times(lane: Lane, n: int) -> dict[str, float]:
             lane._r,
             est.ref,
             est.assist_mass,
+            1.0,
+            np.zeros(lane.layout.nh),
         )
         t2 = pc()
         impedance_reference(lane.imp, lane.dt, e, e, e, e, f_task, f_l, z, xr, xrr)

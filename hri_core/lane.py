@@ -140,7 +140,8 @@ LANE_FIELDS = (
     "istate",
     "f_true",  # (nh,) limb force applied to the hand this step
     "fbuf",  # (D + 1, nh) delay line of the undelayed limb force
-    "aw",  # (2,) anti-windup share of the estimator update; oscillation-guard gain
+    "aw",  # (3,) anti-windup share of the estimator update; oscillation-guard gain;
+    # the joints' speed as a fraction of their limits (max_j |q̇_j|/q̇_max,j, measured)
     "osc",  # (rest_policy.N_STATE, nh) the robust rest policy's filters
     "S",  # scratch ...
     "r",
@@ -391,6 +392,10 @@ def lane_kernel(
         # (aw[0] = v_max/‖ẋ_r‖ of the previous step; 1 when unbounded); a bad force
         # stops adaptation
         alpha = 0.0 if (flags & FLAG_BAD_FORCE) != 0 else cfg[C_ALPHA] * aw[0]
+        frac = 0.0
+        for j in range(qd.shape[0]):
+            frac = max(frac, abs(qd[j]) / lims[3, j])
+        aw[2] = frac
         flags |= rest_step(
             rest,
             cfg[C_RP0 : C_RP0 + N_RP],
@@ -656,7 +661,7 @@ class Lane:
         self.tau = np.zeros(nq)
         self.last_target = np.zeros(nh)
         self.istate = np.zeros(N_ISTATE, dtype=np.int64)  # I_WARN, I_KPREV, I_FBUF
-        self.aw = np.ones(2)
+        self.aw = np.ones(3)
         self.osc = np.zeros((N_STATE, nh))
         self.f_true = np.zeros(nh)
         self._S = np.zeros(est_params.p)
@@ -749,6 +754,7 @@ class Lane:
         self.fbuf[:] = 0.0
         self.f_true[:] = 0.0
         self.aw[:] = 1.0
+        self.aw[2] = 0.0  # at rest
         self.osc[:] = 0.0
         self.x0 = x0
 

@@ -208,7 +208,8 @@ def estimator_step(
     r: np.ndarray,  # (3,) scratch
     ref: np.ndarray,  # (4, n) state: rows x_d, ẋ_d, ẍ_d, x̂_Hd (in/out)
     assist_mass: np.ndarray,  # (n,) [kg or kg·m²] virtual mass of the "passive" rest point
-    assist_gain: float = 1.0,  # [-] the passive rest point's β is this × α SᵀS
+    assist_gain: float,  # [-] the passive rest point's β is this × α SᵀS
+    brake: np.ndarray,  # (n,) [N·s/m or N·m·s/rad] damping added to the passive rest point
 ) -> int:
     """One estimator step for every axis: x̂_Hd (12), Ŵ update (17)/(18) with the derived
     sign, and the rest trajectory x_d, ẋ_d, ẍ_d. Returns the number of axes whose
@@ -241,13 +242,14 @@ def estimator_step(
             ref[1, i] = v
             ref[2, i] = (v - xd_prev) / dt  # recorded; not fed forward (module doc, 4)
         elif derivative == 3:  # passive rest point (module doc, point 6)
-            # M_a v̇ = f - v/β with β = α SᵀS ≥ 0: the rest point is a virtual mass M_a
-            # on a damper 1/β pushed by the force; implicit Euler of the damper (stable
-            # for every β, v = 0 when β = 0). Its Ŵ̇ᵀS = β f is the paper's rate.
+            # M_a v̇ = f - (1/β + b) v with β = α SᵀS ≥ 0 and the brake b ≥ 0: the rest
+            # point is a virtual mass M_a on a damper pushed by the force; implicit Euler
+            # of the damper (stable for every β and b, v = 0 when β = 0). Its Ŵ̇ᵀS = β f
+            # is the paper's rate.
             beta = max(assist_gain * alpha_signed * ss, 0.0)
             bm = beta * assist_mass[i]
             push = beta * f[i] if adapt else 0.0  # in the dead zone the rest point coasts
-            v = (bm * xd_prev + dt * push) / (bm + dt)
+            v = (bm * xd_prev + dt * push) / (bm + dt * (1.0 + beta * brake[i]))
             ref[0, i] += dt * v
             ref[1, i] = v
             ref[2, i] = (v - xd_prev) / dt  # fed forward: the series element's ẍ_d
@@ -288,6 +290,7 @@ class Estimator:
         # [kg or kg·m²] virtual mass of the passive rest point (derivative "passive");
         # the lane sets it from its target impedance (LaneConfig)
         self.assist_mass = np.zeros(n)
+        self._no_brake = np.zeros(n)  # the wrapper's rest point has no brake
         self._S = np.zeros(params.p)
         self._r = np.zeros(3)
 
@@ -352,5 +355,7 @@ class Estimator:
             self._r,
             self.ref,
             self.assist_mass,
+            1.0,
+            self._no_brake,
         )
         return self.ref

@@ -9,7 +9,9 @@
   admittance stays passive for every human (docs/robust_intent.md); a leash and the
   workspace margin bound x_d, adaptation stops while it presses on them (anti-windup),
   an oscillation guard lowers β toward 0 (the fixed lane) when the handle oscillates
-  above the voluntary band, and the force it acts on is low-passed.
+  above the voluntary band, and the force it acts on is low-passed. A brake adds
+  damping to the rest point while the force opposes its motion, and the push fades as
+  the joints near their speed limits (measured q̇ over the robot's own limits).
 - ``variable_admittance``: a baseline without estimator (Duchaine & Gosselin, WHC 2007;
   Lecours, St-Onge & Gosselin, ICRA 2012): x_d stays at x(0), as in ``fixed``, and the
   target damping C of (7) is scheduled on the measured motion, lowered while the human
@@ -17,8 +19,9 @@
   (a pure admittance, the only form those papers use).
 
 :func:`rest_step` is the whole policy for one step. It is given what a robot measures (the
-force f, the handle position x and velocity ẋ), its own parameters and its own state,
-never the human's parameters or x_Hd.
+force f, the handle position x and velocity ẋ, and its joints' speed as a fraction of
+their limits), its own parameters and its own state, never the human's parameters or
+x_Hd.
 """
 
 from __future__ import annotations
@@ -47,16 +50,20 @@ MOVING_REST = frozenset({"intent", "intent_robust"})
 
 # Indices into the policy's packed parameters (pack_rest_params).
 RP_DT, RP_DEAD, RP_DERIV, RP_OMEGA, RP_NORMB, RP_LEASH, RP_WSM, RP_FLP = range(8)
-RP_OSC_ON, RP_OSC_HP, RP_OSC_T, RP_OSC_DOWN, RP_OSC_UP, RP_OSC_VF, RP_BRAKE = range(8, 15)
+RP_OSC_ON, RP_OSC_HP, RP_OSC_T, RP_OSC_DOWN, RP_OSC_UP, RP_OSC_VF, RP_EDGE_DECEL = range(8, 15)
 RP_GAIN, RP_TARE_N = 15, 16
 RP_VA_ACC, RP_VA_DEC, RP_VA_LO, RP_VA_HI, RP_VA_K, RP_VA_RATE = range(17, 23)
-N_RP = 23
+RP_BRAKE_RATE, RP_BRAKE_GAIN, RP_FADE0, RP_FADE1, RP_BRAKE_V, RP_BRAKE_T = range(23, 29)
+N_RP = 29
 # Rows of the policy's state array ``state`` (N_STATE, nh).
 S_HP1, S_HP2, S_VPREV, S_PBAND, S_PALL, S_FLP, S_TARE, S_TARE_N = range(8)
 # S_DAMP: the target damping this step over the nominal C_d, minus 1 (0: unchanged); the
 # lane kernel applies it to (7) for every policy. S_VA_A: the filtered acceleration.
 S_DAMP, S_VA_A = 8, 9
-N_STATE = 10
+# S_BRAKE: the brake's damping [N·s/m or N·m·s/rad] from the opposing force (lagged);
+# S_BRAKE_ON: the damping it adds to the rest point this step (with the speed fade's)
+S_BRAKE, S_BRAKE_ON = 10, 11
+N_STATE = 12
 
 
 @dataclass(frozen=True)
@@ -84,6 +91,20 @@ class AssistParams:
       robot application zeroes its force sensor at start, and subtracted (0: no tare).
     - ``force_cutoff_hz: [Hz]`` first-order low-pass of the force this lane acts on
       (0: none), so that sensor noise does not reach the torque through (28).
+    - brake: while the measured force opposes the rest point's motion (the human slows
+      it down), the rest point gets a second damper whose force is ``brake_gain: [-]`` ×
+      the opposing force (the human's braking is amplified by 1 + brake_gain), at most
+      ``brake_rate: [1/s]`` × M_a of damping (its speed then decays at the rate
+      brake_rate). The force counts as opposing in proportion to
+      v/(|v| + ``brake_speed: [m/s or rad/s]``), so the brake fades out as the rest point
+      comes to rest, and the damping follows with a first-order lag of
+      ``brake_time: [s]``, so that it cannot switch at the rate of a stiff human's
+      force. Added damping only dissipates, so passivity holds for any brake
+      (docs/robust_intent.md, 2). ``brake_rate`` 0 switches it off.
+    - ``joint_speed_fade: [-]`` (start, end): as the fastest joint's measured speed rises
+      from start to end × its limit, the force that pushes the rest point fades to 0, so
+      the assist stops speeding the arm up before the safety layer's joint-speed damping
+      (90 % of the limit) acts; above it the human drives the target impedance alone.
     """
 
     mass_ratio: float = 1.0
@@ -99,6 +120,11 @@ class AssistParams:
     edge_deceleration: float = 2.0
     force_cutoff_hz: float = 20.0
     tare_s: float = 0.1
+    brake_rate: float = 0.0
+    brake_gain: float = 1.0
+    brake_speed: float = 0.01
+    brake_time: float = 0.2
+    joint_speed_fade: tuple[float, float] = (0.5, 0.75)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.mass_ratio) and self.mass_ratio > 0):
@@ -109,6 +135,24 @@ class AssistParams:
             raise ConfigError(f"must be > 0, got {self.leash!r}", key="assist.leash")
         if not (math.isfinite(self.tare_s) and 0 <= self.tare_s <= 5.0):
             raise ConfigError(f"must be in [0, 5] s, got {self.tare_s!r}", key="assist.tare_s")
+        lo, hi = self.joint_speed_fade
+        if not (math.isfinite(lo) and math.isfinite(hi) and 0 < lo < hi):
+            raise ConfigError(
+                f"needs 0 < start < end, got {self.joint_speed_fade!r}",
+                key="assist.joint_speed_fade",
+            )
+        if not (math.isfinite(self.brake_rate) and self.brake_rate >= 0):
+            raise ConfigError(
+                f"must be >= 0 [1/s], got {self.brake_rate!r}", key="assist.brake_rate"
+            )
+        if not (math.isfinite(self.brake_speed) and self.brake_speed > 0):
+            raise ConfigError(
+                f"must be > 0 [m/s or rad/s], got {self.brake_speed!r}", key="assist.brake_speed"
+            )
+        if not (math.isfinite(self.brake_time) and self.brake_time > 0):
+            raise ConfigError(f"must be > 0 [s], got {self.brake_time!r}", key="assist.brake_time")
+        if not (math.isfinite(self.brake_gain) and self.brake_gain >= 0):
+            raise ConfigError(f"must be >= 0, got {self.brake_gain!r}", key="assist.brake_gain")
         if not (math.isfinite(self.workspace_margin) and self.workspace_margin >= 0):
             raise ConfigError(
                 f"must be >= 0, got {self.workspace_margin!r}", key="assist.workspace_margin"
@@ -222,9 +266,14 @@ def pack_rest_params(
     p[RP_OSC_DOWN] = assist.gain_fall_time
     p[RP_OSC_UP] = assist.gain_recovery_time
     p[RP_OSC_VF] = assist.velocity_floor
-    p[RP_BRAKE] = assist.edge_deceleration
+    p[RP_EDGE_DECEL] = assist.edge_deceleration
     p[RP_GAIN] = assist.gain_ratio
     p[RP_TARE_N] = round(assist.tare_s / dt)
+    p[RP_BRAKE_RATE] = assist.brake_rate
+    p[RP_BRAKE_GAIN] = assist.brake_gain
+    p[RP_FADE0], p[RP_FADE1] = assist.joint_speed_fade
+    p[RP_BRAKE_V] = assist.brake_speed
+    p[RP_BRAKE_T] = assist.brake_time
     return p
 
 
@@ -263,7 +312,8 @@ def rest_step(
     ref: np.ndarray,  # (4, nh) x_d, ẋ_d, ẍ_d, x̂_Hd (in/out)
     assist_mass: np.ndarray,  # (nh,) [kg or kg·m²] M_a
     state: np.ndarray,  # (N_STATE, nh) the robust policy's filters (in/out)
-    aw: np.ndarray,  # (2,) [anti-windup share, oscillation-guard gain] (in/out)
+    aw: np.ndarray,  # (3,) [anti-windup share, oscillation-guard gain (in/out), joint speed
+    # as a fraction of the limits (in)]
     f: np.ndarray,  # (nh,) measured force (the robust policy low-passes it in place)
     x: np.ndarray,  # (nh,) handle position
     xd: np.ndarray,  # (nh,) handle velocity
@@ -344,6 +394,10 @@ def rest_step(
     # the guard scales the force that drives the network and the rest point (not β: the
     # rest point then coasts to rest on its own damper instead of stopping with a jolt)
     g = aw[1] if robust else 1.0
+    room = 1.0  # the joints' speed headroom: 1 below the fade, 0 at its end
+    if robust:  # the push fades as the joints near their speed limits (AssistParams)
+        room = min(max((rp[RP_FADE1] - aw[2]) / (rp[RP_FADE1] - rp[RP_FADE0]), 0.0), 1.0)
+        g *= room
     fin = np.empty(nh)
     for i in range(nh):
         fin[i] = 0.0 if taring else g * f[i]
@@ -356,6 +410,21 @@ def rest_step(
                 hi = box[1, i] + rp[RP_WSM]
                 if (ref[0, i] <= lo and f[i] < 0.0) or (ref[0, i] >= hi and f[i] > 0.0):
                     fin[i] = 0.0
+    brake = state[S_BRAKE_ON]
+    if robust:
+        # brake (AssistParams): while the force opposes the rest point's motion, a
+        # damper whose force is brake_gain × the opposing force (lagged by brake_time),
+        # and, as the joints near their speed limits, up to the full brake_rate × M_a;
+        # v/(|v| + v_b) is a smooth sign, so a rest point at rest has nothing to brake
+        kb = min(dt / rp[RP_BRAKE_T], 1.0)
+        for i in range(nh):
+            v = ref[1, i]
+            speed = abs(v) + rp[RP_BRAKE_V]
+            opposing = max(-f[i] * v / speed, 0.0)
+            full = rp[RP_BRAKE_RATE] * assist_mass[i]
+            b = min(rp[RP_BRAKE_GAIN] * opposing / speed, full)
+            state[S_BRAKE, i] += kb * (b - state[S_BRAKE, i])
+            brake[i] = max(state[S_BRAKE, i], full * (1.0 - room))
     paused = estimator_step(
         W,
         centers,
@@ -376,6 +445,7 @@ def rest_step(
         ref,
         assist_mass,
         rp[RP_GAIN] if robust else 1.0,
+        brake,
     )
     if paused > 0:
         flags |= FLAG_DEAD_ZONE
@@ -392,7 +462,7 @@ def rest_step(
             if leash > 0.0:
                 ahead = (ref[0, i] - x[i]) * (1.0 if v > 0.0 else -1.0)
                 room = min(room, max(leash - ahead, 0.0))
-            vmax = math.sqrt(2.0 * rp[RP_BRAKE] * room)
+            vmax = math.sqrt(2.0 * rp[RP_EDGE_DECEL] * room)
             if abs(v) > vmax:
                 v_new = math.copysign(vmax, v)
                 ref[2, i] += (v_new - v) / dt

@@ -154,6 +154,11 @@ class AssistSection(_Strict):
     edge_deceleration: Positive = 2.0  # [m/s² or rad/s²]
     force_cutoff_hz: NonNeg = 20.0  # [Hz] 0: no filter
     tare_s: Annotated[float, Field(ge=0, le=5, allow_inf_nan=False)] = 0.1  # [s]
+    brake_rate: NonNeg = 0.0  # [1/s] full brake: damping brake_rate × M_a; 0: none
+    brake_gain: NonNeg = 1.0  # [-] brake force per unit of opposing force
+    brake_speed: Positive = 0.01  # [m/s or rad/s] the brake fades out below this speed
+    brake_time: Positive = 0.2  # [s] lag of the brake's damping
+    joint_speed_fade: tuple[float, float] = (0.5, 0.75)  # [-] of the joints' speed limits
 
 
 class LaneSection(_Strict):

@@ -183,7 +183,7 @@ def test_dead_zone_pauses_adaptation() -> None:
         est.W, est.centers, est.inv_width2, est.inv_scale, est.offset, False,
         est.alpha_signed, params.dead_zone, DERIVATIVES["complementary"], params.omega_c, DT,
         f, np.array([0.1, 0.2, 0.3]), np.zeros(3), np.zeros(4), np.zeros(3), est.ref,
-        est.assist_mass,
+        est.assist_mass, 1.0, np.zeros(3),
     )  # fmt: skip
     assert paused == 2
     np.testing.assert_array_equal(est.W[:2], W0[:2])
@@ -191,7 +191,7 @@ def test_dead_zone_pauses_adaptation() -> None:
     # all axes above it: none paused; all below: all paused
     args = (est.centers, est.inv_width2, est.inv_scale, est.offset, False, est.alpha_signed)
     rest = (DERIVATIVES["complementary"], params.omega_c, DT)
-    scratch = (np.zeros(4), np.zeros(3), est.ref, est.assist_mass)
+    scratch = (np.zeros(4), np.zeros(3), est.ref, est.assist_mass, 1.0, np.zeros(3))
     x, xd = np.array([0.1, 0.2, 0.3]), np.zeros(3)
     assert estimator_step(est.W, *args, 0.5, *rest, np.full(3, -0.5), x, xd, *scratch) == 0
     W1 = est.W.copy()

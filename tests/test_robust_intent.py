@@ -11,6 +11,7 @@ import pytest
 from hri_core.rest_policy import (
     N_STATE,
     REST_POLICIES,
+    S_BRAKE_ON,
     AssistParams,
     pack_rest_params,
     rest_step,
@@ -30,7 +31,8 @@ def test_rest_policy_is_given_no_human_parameter_and_no_x_Hd() -> None:
 def test_rest_point_is_a_function_of_the_measurements_only() -> None:
     """Replaying the measured f, x, ẋ of a run through a fresh rest policy reproduces
     the lane's rest trajectory x_d exactly, whatever the human was (here: stiff, heavy,
-    delayed, noisy)."""
+    delayed, noisy). (The policy also reads the measured joint speeds, as a fraction of
+    the robot's own limits, for its speed fade.)"""
     human = [
         "limb.G_H=[12.0]",
         "limb.C_H=[0.9]",
@@ -56,13 +58,15 @@ def test_rest_point_is_a_function_of_the_measurements_only() -> None:
     est.reset(lane.x0)
     rp = pack_rest_params(est.params, cfg.assist, sc.dt)
     state = np.zeros((N_STATE, 1))
-    aw = np.ones(2)
+    aw = np.array([1.0, 1.0, 0.0])
+    qd_max = np.asarray(lane.plant.info.qd_max, float)
     alpha = est.alpha_signed
     S, r = np.zeros(est.params.p), np.zeros(3)
     x_d = np.empty(steps)
     for k in range(steps):
         f = rows[k, sl["f_meas"]].copy()
         x, xd = rows[k, sl["x"]].copy(), rows[k, sl["xd"]].copy()
+        aw[2] = float(np.max(np.abs(rows[k, sl["qd"]]) / qd_max))  # the measured joint speed
         rest_step(
             REST_POLICIES["intent_robust"], rp, alpha, np.empty((2, 0)), est.W, est.centers,
             est.inv_width2, est.inv_scale, est.offset, est.ref, est.assist_mass, state, aw,
@@ -119,7 +123,16 @@ def test_rendered_admittance_is_passive_at_the_bound(robot: str) -> None:
 
 
 def test_assist_params_are_validated() -> None:
-    for bad in ({"mass_ratio": 0.0}, {"leash": -1.0}, {"gain_ratio": float("nan")}):
+    for bad in (
+        {"mass_ratio": 0.0},
+        {"leash": -1.0},
+        {"gain_ratio": float("nan")},
+        {"brake_rate": -1.0},
+        {"brake_gain": -1.0},
+        {"brake_time": 0.0},
+        {"brake_speed": 0.0},
+        {"joint_speed_fade": (0.8, 0.6)},
+    ):
         with pytest.raises(Exception, match="assist"):
             AssistParams(**bad)  # type: ignore[arg-type]
 
@@ -142,3 +155,119 @@ def test_live_view_warns_when_a_lane_oscillates_or_winds_up() -> None:
     for _ in range(2000):
         s.tick()
     assert s.latest()["warnings"] == []
+
+
+def _passive_rest_point(brake: np.ndarray, f: np.ndarray, m_a: float = 0.5) -> np.ndarray:
+    """Drive one passive rest point (estimator derivative "passive") with the force
+    sequence ``f`` and the brake damping sequence ``brake``; returns its velocity."""
+    from hri_core.rbfnn import DERIVATIVES, Estimator, RbfParams, estimator_step
+
+    dt = 0.001
+    est = Estimator(RbfParams(p=10, normalized_basis=True, alpha=3.5), 1, dt)
+    est.reset(np.zeros(1))
+    est.assist_mass[:] = m_a
+    v = np.empty(f.size)
+    S, r = np.zeros(10), np.zeros(3)
+    for k in range(f.size):
+        estimator_step(
+            est.W, est.centers, est.inv_width2, est.inv_scale, est.offset, True,
+            est.alpha_signed, 0.0, DERIVATIVES["passive"], 2.0, dt, f[k : k + 1],
+            est.ref[0].copy(), est.ref[1].copy(), S, r, est.ref, est.assist_mass, 3.0,
+            brake[k : k + 1],
+        )  # fmt: skip
+        v[k] = est.ref[1, 0]
+    return v
+
+
+def test_braked_rest_point_never_returns_more_energy_than_it_was_given() -> None:
+    """Discrete passivity of the implicit rest point for any brake b(t) >= 0: with
+    M(v⁺ - v) = dt (f - (1/β + b) v⁺), ½M v⁺² - ½M v² <= dt f v⁺ at every step, so its
+    kinetic energy never exceeds the work the force did on it (docs/robust_intent.md)."""
+    rng = np.random.default_rng(7)
+    m_a, dt = 0.5, 0.001
+    f = np.cumsum(rng.normal(0.0, 0.3, 4000))  # a wandering force [N]
+    brake = np.abs(rng.normal(0.0, 10.0, 4000)) * (rng.random(4000) < 0.5)  # switching
+    v = _passive_rest_point(brake, f, m_a)
+    energy = 0.5 * m_a * v**2
+    work = np.cumsum(f * v) * dt
+    assert np.all(energy <= work + 1e-12)
+    assert work[-1] > 0.01  # the test drove it
+
+
+def test_brake_stops_a_coasting_rest_point_sooner() -> None:
+    """A push, then a small opposing force: the braked rest point comes to rest in a
+    fraction of the time the unbraked one (its own damper 1/β) takes, and with no brake
+    the trajectory is the unbraked one exactly."""
+    f = np.r_[np.full(500, 2.0), np.full(2500, -0.2)]
+    free = _passive_rest_point(np.zeros(f.size), f)
+    braked = _passive_rest_point(np.r_[np.zeros(500), np.full(2500, 5.0)], f)
+    np.testing.assert_array_equal(free[:500], braked[:500])
+
+    def stop(v: np.ndarray) -> int:
+        return int(np.argmax(v[500:] <= 0.0))
+
+    assert stop(braked) < 0.5 * stop(free)
+
+
+def test_rest_point_is_not_pushed_when_the_joints_near_their_speed_limit() -> None:
+    """The speed fade: with the fastest joint at the end of ``joint_speed_fade`` the
+    force no longer pushes the rest point; below its start the push is whole."""
+    sc = load_scenario("panda_reach", ["assist.tare_s=0.0", "assist.oscillation_threshold=0.0"])
+    cfg = sc.build_lane_configs()["intent_robust"]
+    lo, hi = cfg.assist.joint_speed_fade
+
+    def rest_speed(frac: float) -> float:
+        lane = build_lanes(sc, 1, ["intent_robust"])["intent_robust"]
+        e = lane.estimator
+        e.reset(np.zeros(3))
+        rp = pack_rest_params(e.params, cfg.assist, sc.dt)
+        state = np.zeros((N_STATE, 3))
+        aw = np.array([1.0, 1.0, frac])
+        S, r = np.zeros(e.params.p), np.zeros(3)
+        for _ in range(200):
+            rest_step(
+                REST_POLICIES["intent_robust"], rp, e.alpha_signed, np.empty((2, 0)), e.W,
+                e.centers, e.inv_width2, e.inv_scale, e.offset, e.ref, e.assist_mass, state,
+                aw, np.array([5.0, 0.0, 0.0]), np.zeros(3), np.zeros(3), S, r, lane.imp[3:5, :3],
+            )  # fmt: skip
+        return float(e.ref[1, 0])
+
+    assert rest_speed(hi) == 0.0
+    assert rest_speed(1.0) == 0.0
+    whole = rest_speed(0.5 * lo)
+    assert whole > 0.0
+    assert 0.0 < rest_speed(0.5 * (lo + hi)) < whole
+
+
+def test_brake_acts_only_against_the_motion() -> None:
+    """The brake's damping grows while the force opposes the rest point's motion, toward
+    brake_gain × the opposing force over the speed (with its lag), and stays 0 while the
+    force pushes along the motion or the rest point is at rest."""
+    sc = load_scenario("panda_reach", ["assist.tare_s=0.0", "assist.oscillation_threshold=0.0"])
+    cfg = sc.build_lane_configs()["intent_robust"].assist
+    assert cfg.brake_rate > 0 and cfg.brake_gain > 0
+
+    def brake_after(f0: float, v0: float, steps: int = 400) -> float:
+        lane = build_lanes(sc, 1, ["intent_robust"])["intent_robust"]
+        e = lane.estimator
+        e.reset(np.zeros(3))
+        rp = pack_rest_params(e.params, cfg, sc.dt)
+        state = np.zeros((N_STATE, 3))
+        aw = np.array([1.0, 1.0, 0.0])
+        S, r = np.zeros(e.params.p), np.zeros(3)
+        for _ in range(steps):
+            e.ref[1, 0] = v0  # the rest point held at speed v0 along x
+            rest_step(
+                REST_POLICIES["intent_robust"], rp, e.alpha_signed, np.empty((2, 0)), e.W,
+                e.centers, e.inv_width2, e.inv_scale, e.offset, e.ref, e.assist_mass, state,
+                aw, np.array([f0, 0.0, 0.0]), np.zeros(3), np.zeros(3), S, r, lane.imp[3:5, :3],
+            )  # fmt: skip
+        return float(state[S_BRAKE_ON, 0])
+
+    assert brake_after(+1.0, 0.1) == 0.0  # pushing along the motion
+    assert brake_after(-1.0, 0.0) == 0.0  # at rest
+    b = brake_after(-1.0, 0.1)  # the human slows it down
+    full = cfg.brake_rate * 2.0 * cfg.mass_ratio
+    target = min(cfg.brake_gain * 1.0 / (0.1 + cfg.brake_speed), full)
+    assert 0.7 * target < b <= target + 1e-9  # two lag times (and the force filter) in
+    assert brake_after(-1.0, 0.1, steps=20) < 0.5 * b  # it follows with a lag
