@@ -392,10 +392,11 @@ def lane_kernel(
         # (aw[0] = v_max/‖ẋ_r‖ of the previous step; 1 when unbounded); a bad force
         # stops adaptation
         alpha = 0.0 if (flags & FLAG_BAD_FORCE) != 0 else cfg[C_ALPHA] * aw[0]
-        frac = 0.0
-        for j in range(qd.shape[0]):
-            frac = max(frac, abs(qd[j]) / lims[3, j])
-        aw[2] = frac
+        if rest == R_ROBUST:  # its speed fade reads the joints' measured speed
+            frac = 0.0
+            for j in range(qd.shape[0]):
+                frac = max(frac, abs(qd[j]) / lims[3, j])
+            aw[2] = frac
         flags |= rest_step(
             rest,
             cfg[C_RP0 : C_RP0 + N_RP],

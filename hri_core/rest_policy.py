@@ -104,7 +104,8 @@ class AssistParams:
     - ``joint_speed_fade: [-]`` (start, end): as the fastest joint's measured speed rises
       from start to end × its limit, the force that pushes the rest point fades to 0, so
       the assist stops speeding the arm up before the safety layer's joint-speed damping
-      (90 % of the limit) acts; above it the human drives the target impedance alone.
+      (90 % of the limit) acts, and the brake comes on in proportion, fully at the end;
+      above it the human drives the target impedance alone.
     """
 
     mass_ratio: float = 1.0
@@ -394,10 +395,10 @@ def rest_step(
     # the guard scales the force that drives the network and the rest point (not β: the
     # rest point then coasts to rest on its own damper instead of stopping with a jolt)
     g = aw[1] if robust else 1.0
-    room = 1.0  # the joints' speed headroom: 1 below the fade, 0 at its end
+    headroom = 1.0  # the joints' speed headroom: 1 below the fade, 0 at its end
     if robust:  # the push fades as the joints near their speed limits (AssistParams)
-        room = min(max((rp[RP_FADE1] - aw[2]) / (rp[RP_FADE1] - rp[RP_FADE0]), 0.0), 1.0)
-        g *= room
+        headroom = min(max((rp[RP_FADE1] - aw[2]) / (rp[RP_FADE1] - rp[RP_FADE0]), 0.0), 1.0)
+        g *= headroom
     fin = np.empty(nh)
     for i in range(nh):
         fin[i] = 0.0 if taring else g * f[i]
@@ -424,7 +425,7 @@ def rest_step(
             full = rp[RP_BRAKE_RATE] * assist_mass[i]
             b = min(rp[RP_BRAKE_GAIN] * opposing / speed, full)
             state[S_BRAKE, i] += kb * (b - state[S_BRAKE, i])
-            brake[i] = max(state[S_BRAKE, i], full * (1.0 - room))
+            brake[i] = max(state[S_BRAKE, i], full * (1.0 - headroom))
     paused = estimator_step(
         W,
         centers,
