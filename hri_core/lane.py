@@ -641,10 +641,14 @@ class Lane:
         self.bias = np.zeros(nh) if sensor.bias is None else np.asarray(sensor.bias, float)
         if self.bias.shape != (nh,):
             raise ConfigError(f"needs {nh} values", key="sensor.bias")
+        self._seed = sensor.seed
         self._rng = np.random.default_rng(sensor.seed)
         self._noise_std = sensor.noise_std
+        # sensor noise, drawn in blocks of 4096 steps; starting at the block's end draws
+        # the first block at the first step (a zero start block once left the first
+        # 4.1 s of every run noise-free)
         self._noise = np.zeros((4096, nh))
-        self._noise_i = 0
+        self._noise_i = self._noise.shape[0]
         self._limb = config.limb
         self._limb_sched = not (
             config.limb.stiffness_schedule.times == (0.0,)
@@ -757,6 +761,8 @@ class Lane:
         self.aw[:] = 1.0
         self.aw[2] = 0.0  # at rest
         self.osc[:] = 0.0
+        self._rng = np.random.default_rng(self._seed)  # the same noise after every reset
+        self._noise_i = self._noise.shape[0]
         self.x0 = x0
 
     def _next_noise(self) -> np.ndarray:

@@ -155,3 +155,28 @@ def test_subject_as_scenario_reruns_to_the_same_metrics(tmp_path) -> None:  # ty
     for lane in a:
         for k in ("peak_abs_force", "human_work", "tau_total_variation_per_s"):
             assert a[lane][k] == b[lane][k], (lane, k)
+
+
+def test_sensor_noise_is_there_from_the_first_step_and_repeats_after_a_reset() -> None:
+    """The sensor's noise is drawn in blocks; the first block is drawn at the first step
+    (an empty start block once left every run's first 4.1 s noise-free), and a lane's
+    reset replays the same noise."""
+    sets = ["sensor.noise_std=0.5", "sensor.cutoff_hz=0.0", "sensor.seed=7", "duration=6.0"]
+    sc = load_scenario("panda_reach", sets)
+    tel = run_scenario(sc, lanes=["fixed"]).lanes["fixed"]
+    err = tel["f_meas"] - tel["f"]
+    early = err[50:4000].std(axis=0)  # [N] before the second block
+    late = err[4200:].std(axis=0)
+    assert np.all(early > 0.4) and np.all(np.abs(early / late - 1.0) < 0.2), (early, late)
+    lane = build_lanes(sc, 300, ["fixed"])["fixed"]
+    x0 = np.asarray(lane.x0, float)
+    seen = []
+    for _ in range(2):  # the same 0.3 s, before and after a reset
+        lane.reset()
+        rows = []
+        for k in range(300):
+            lane.step(k * sc.dt, x0, k)
+            rows.append(lane.f_sens.copy())
+        seen.append(np.array(rows))
+    np.testing.assert_array_equal(seen[0], seen[1])
+    assert seen[0].std() > 0.1
