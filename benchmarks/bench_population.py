@@ -1,7 +1,8 @@
 """The lanes on a population of simulated humans (issue #10/#11): pass rate (no
 divergence or chatter, :func:`hri_core.metrics.stability`), median and 95th-percentile
-peak-force and human-work ratios to the fixed lane, and the worst subjects with the
-command that reruns each.
+peak-force and human-work ratios to the fixed lane, the handle's RMS speed while the human
+holds still (``hold_speed_rms``: ringing or drift that the pass criterion does not see),
+and the worst subjects with the command that reruns each.
 
     .venv/bin/python benchmarks/bench_population.py populations/wrist.toml --out runs/pop_wrist
     .venv/bin/python benchmarks/bench_population.py populations/panda.toml -n 40
@@ -57,6 +58,7 @@ def run_subject(index: int) -> dict[str, Any]:
             "work": m["human_work"],
             "peak_ratio": m["peak_abs_force"] / fixed["peak_abs_force"],
             "work_ratio": m["human_work"] / fixed["human_work"] if fixed["human_work"] else None,
+            "hold_speed": m["hold_speed_rms"],
         }
     return out
 
@@ -65,13 +67,21 @@ def summarise(rows: list[dict[str, Any]], lane: str) -> dict[str, Any]:
     ok = [r[lane]["stable"] for r in rows]
     pr = np.array([r[lane]["peak_ratio"] for r in rows])
     wr = np.array([r[lane]["work_ratio"] for r in rows if r[lane]["work_ratio"] is not None])
+    hs = np.array([r[lane]["hold_speed"] for r in rows if r[lane]["hold_speed"] is not None])
     return {
         "pass_rate": float(np.mean(ok)),
         "peak_ratio_median": float(np.median(pr)),
         "peak_ratio_p95": float(np.percentile(pr, 95)),
         "work_ratio_median": float(np.median(wr)),
         "work_ratio_p95": float(np.percentile(wr, 95)),
+        # [m/s or rad/s] the handle's RMS speed while the human holds (metrics.hold_speed_rms)
+        "hold_speed_median": float(np.median(hs)) if hs.size else None,
+        "hold_speed_p95": float(np.percentile(hs, 95)) if hs.size else None,
     }
+
+
+def _num(v: float | None) -> str:
+    return "-" if v is None else f"{v:.4f}"
 
 
 def main() -> None:
@@ -107,6 +117,7 @@ def main() -> None:
         print(f"every subject with{sets}")
     print(
         f"{'lane':<15}{'pass':>7}{'peak med':>10}{'peak p95':>10}{'work med':>10}{'work p95':>10}"
+        f"{'hold v med':>12}{'hold v p95':>12}"
     )
     table = {}
     for lane in lanes:
@@ -115,6 +126,7 @@ def main() -> None:
         print(
             f"{lane:<15}{s['pass_rate']:>7.1%}{s['peak_ratio_median']:>10.3f}"
             f"{s['peak_ratio_p95']:>10.3f}{s['work_ratio_median']:>10.3f}{s['work_ratio_p95']:>10.3f}"
+            f"{_num(s['hold_speed_median']):>12}{_num(s['hold_speed_p95']):>12}"
         )
     out = args.out
     for lane in [x for x in lanes if x != "fixed"]:

@@ -32,6 +32,31 @@ def total_variation_rate(tau: np.ndarray, t: np.ndarray) -> float:
     return float(np.sum(np.abs(np.diff(tau, axis=0))) / (t[-1] - t[0]))
 
 
+HOLD_SETTLE_S = 0.5  # [s] a hold counts once the intention has been still this long
+HOLD_STILL_SPEED = 1e-4  # [m/s or rad/s] the intention's speed below which it is still
+
+
+def hold_speed_rms(t: np.ndarray, x_Hd: np.ndarray, xd: np.ndarray) -> float | None:
+    """RMS handle speed [m/s or rad/s] while the human's intention has been still for at
+    least :data:`HOLD_SETTLE_S` (speed below :data:`HOLD_STILL_SPEED`): what the arm does
+    while the human holds. A lane that rings or drifts at the human's hold shows here
+    even when its torque is smooth enough to pass :func:`stability`. None when the
+    intention never holds that long (a sinusoid, a tremor)."""
+    if t.size < 2:
+        return None
+    dt = float(np.median(np.diff(t)))
+    still = np.linalg.norm(np.diff(x_Hd, axis=0), axis=1) < HOLD_STILL_SPEED * dt
+    need = round(HOLD_SETTLE_S / dt)
+    k = np.arange(still.size)
+    # the length of the current still stretch at each step: steps since the last motion
+    run = k - np.maximum.accumulate(np.where(still, -1, k))
+    held = run >= need
+    if not held.any():
+        return None
+    v = np.linalg.norm(xd[1:][held], axis=1)
+    return float(np.sqrt(np.mean(v * v)))
+
+
 TREMOR_BAND_HZ = (8.0, 12.0)  # physiological tremor (Elble & Deuschl, 2011)
 MIN_TREMOR = 1e-4  # [m or rad] band RMS of x_Hd below which a run has no tremor (a 2 s
 # minimum-jerk reach of 0.6 rad has ~2e-6 rad RMS in the band)
@@ -187,6 +212,7 @@ def lane_metrics(
         "time_to_targets_s": times,
         "impedance_error_rms": _rms(w[w_ok]),
         "max_abs_velocity": float(np.linalg.norm(xd, axis=1).max()) if xd.size else 0.0,
+        "hold_speed_rms": hold_speed_rms(tt, x_Hd, xd),
         "max_abs_tau": float(np.abs(tau).max()) if tau.size else 0.0,
         "max_tau_step": float(dtau.max()),
         "tau_total_variation_per_s": total_variation_rate(tau, tt) if tt.size > 1 else 0.0,

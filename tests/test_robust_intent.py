@@ -271,3 +271,26 @@ def _drive_panda_policy(
             aw, np.array([f0, 0.0, 0.0]), np.zeros(3), np.zeros(3), S, r, lane.imp[3:5, :3],
         )  # fmt: skip
     return e, state
+
+
+def test_hold_speed_counts_only_settled_holds_of_the_intention() -> None:
+    """hold_speed_rms (metrics): a 2 Hz ring of amplitude A during a hold gives A/√2; the
+    motion before it and the first HOLD_SETTLE_S of the hold do not count; an intention
+    that never holds gives None."""
+    from hri_core.metrics import HOLD_SETTLE_S, hold_speed_rms
+
+    dt = 1e-3
+    t = np.arange(9000) * dt
+    x_Hd = np.zeros((t.size, 3))
+    x_Hd[:2000, 0] = np.linspace(0.0, 0.1, 2000)  # a 2 s move, then a hold at 0.1 m
+    x_Hd[2000:, 0] = 0.1
+    amp = 0.02  # [m/s]
+    xd = np.zeros((t.size, 3))
+    xd[:, 1] = amp * np.sin(2 * np.pi * 2.0 * t)
+    assert hold_speed_rms(t, x_Hd, xd) == pytest.approx(amp / np.sqrt(2), rel=1e-3)
+    fast = xd.copy()
+    fast[: 2000 + round(HOLD_SETTLE_S / dt) - 10, 1] = 5.0  # motion and settling: ignored
+    assert hold_speed_rms(t, x_Hd, fast) == pytest.approx(amp / np.sqrt(2), rel=1e-3)
+    assert hold_speed_rms(t, x_Hd, 3.0 * xd) == pytest.approx(3.0 * amp / np.sqrt(2), rel=1e-3)
+    moving = np.sin(t)[:, None] * np.ones((1, 3))  # never still
+    assert hold_speed_rms(t, moving, xd) is None
