@@ -117,6 +117,7 @@ def run_scenario(
         ref = run_scenario(
             sc.with_overrides(["controller.kind=model_based", "metrics.compare_model_based=false"]),
             duration=duration,
+            lanes=lanes,  # the reference of the lanes asked for, not of every lane
             plants=plants,
         )
         keys = (
