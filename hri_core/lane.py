@@ -42,7 +42,10 @@ from .rest_policy import (
     R_ROBUST,
     REST_POLICIES,
     RP_DEAD,
+    RP_FLP,
     S_DAMP,
+    S_FLP,
+    S_XRDD,
     AssistParams,
     RestParams,
     RestPolicy,
@@ -448,6 +451,15 @@ def lane_kernel(
                 # Γ = K_d - Λ, eq. (20) with Λ unchanged (exact for G_d = 0: Λ = 0)
                 gains[1, i] = gains[4, i] * gains[2, i] - gains[0, i]
     impedance_reference(gains, dt, e, e_dot, xd_d, xdd_d, f_seen, f_l, z, xr_dot, xr_ddot)
+    f_ctrl = f_seen  # the force the inner loop compensates (the -f term of (28))
+    if rest == R_ROBUST:  # the robust policy's inner loop sees the low-passed force and
+        # ẍ_r, and its admittance the lightly filtered one (AssistParams.force_cutoff_hz)
+        kf = cfg[C_RP0 + RP_FLP]
+        f_ctrl = f_seen.copy()
+        for i in range(nh):
+            f_ctrl[i] = osc[S_FLP, i]
+            osc[S_XRDD, i] += kf * (xr_ddot[i] - osc[S_XRDD, i])
+            xr_ddot[i] = osc[S_XRDD, i]
     # -- safety: the reference speed of the handle is bounded (SafetyParams.max_speed) ---
     vmax = cfg[C_VMAX]
     if vmax > 0.0:
@@ -468,7 +480,7 @@ def lane_kernel(
     phi = np.zeros(4)
     if cfg[C_CTRL] == 0.0:
         tau_cmd = adaptive_torque(
-            P, K, t, dt, J, Jdot, q, qd, q_home, z, xr_dot, xr_ddot, f_seen, theta, u, phi
+            P, K, t, dt, J, Jdot, q, qd, q_home, z, xr_dot, xr_ddot, f_ctrl, theta, u, phi
         )
     else:
         tau_cmd = model_based_torque(
@@ -485,7 +497,7 @@ def lane_kernel(
             q_home,
             z,
             xr_ddot,
-            f_seen,
+            f_ctrl,
             u,
         )
     # -- safety layer ---------------------------------------------------------------------------

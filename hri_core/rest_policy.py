@@ -5,11 +5,12 @@
   (:mod:`hri_core.rbfnn`, complementary construction of x_d, ẋ_d).
 - ``intent_robust``: the same network and update law, but its rate Ŵ̇ᵀS = β f drives a
   *passive rest point*: a virtual mass M_a on a damper 1/β pushed by the measured force
-  (M_a v̇ = f - v/β), in series with the target impedance. With M_a ≥ M_d the rendered
-  admittance stays passive for every human (docs/robust_intent.md); a leash and the
+  (M_a v̇ = f - v/β), in series with the target impedance. The rendered admittance stays
+  passive for any M_a > 0 and β ≥ 0 (docs/robust_intent.md, 2); a leash and the
   workspace margin bound x_d, adaptation stops while it presses on them (anti-windup),
   an oscillation guard lowers β toward 0 (the fixed lane) when the handle oscillates
-  above the voluntary band, and the force it acts on is low-passed. A brake adds
+  above the voluntary band, and the force is low-passed, lightly where it drives the
+  admittance and more where the inner loop compensates it and feeds ẍ_r forward. A brake adds
   damping to the rest point while the force opposes its motion, and the push fades as
   the joints near their speed limits (measured q̇ over the robot's own limits).
 - ``variable_admittance``: a baseline without estimator (Duchaine & Gosselin, WHC 2007;
@@ -54,7 +55,8 @@ RP_OSC_ON, RP_OSC_HP, RP_OSC_T, RP_OSC_DOWN, RP_OSC_UP, RP_OSC_VF, RP_EDGE_DECEL
 RP_GAIN, RP_TARE_N = 15, 16
 RP_VA_ACC, RP_VA_DEC, RP_VA_LO, RP_VA_HI, RP_VA_K, RP_VA_RATE = range(17, 23)
 RP_BRAKE_RATE, RP_BRAKE_GAIN, RP_FADE0, RP_FADE1, RP_BRAKE_V, RP_BRAKE_T = range(23, 29)
-N_RP = 29
+RP_ALP = 29  # the admittance's force filter coefficient (RP_FLP: the inner loop's)
+N_RP = 30
 # Rows of the policy's state array ``state`` (N_STATE, nh).
 S_HP1, S_HP2, S_VPREV, S_PBAND, S_PALL, S_FLP, S_TARE, S_TARE_N = range(8)
 # S_DAMP: the target damping this step over the nominal C_d, minus 1 (0: unchanged); the
@@ -63,7 +65,11 @@ S_DAMP, S_VA_A = 8, 9
 # S_BRAKE: the brake's damping [N·s/m or N·m·s/rad] from the opposing force (lagged);
 # S_BRAKE_ON: the damping it adds to the rest point this step (with the speed fade's)
 S_BRAKE, S_BRAKE_ON = 10, 11
-N_STATE = 12
+# S_FLP (above): the force the inner loop (28) compensates, low-passed at force_cutoff_hz;
+# S_FADM: the force the admittance integrates; S_XRDD: the fed-forward ẍ_r, low-passed at
+# force_cutoff_hz by the lane kernel
+S_FADM, S_XRDD = 12, 13
+N_STATE = 14
 
 
 @dataclass(frozen=True)
@@ -72,7 +78,8 @@ class AssistParams:
     docs/robust_intent.md).
 
     - ``mass_ratio: [-]`` virtual mass of the passive rest point, M_a = ratio × M_d per
-      axis; ≥ 1 keeps the rendered admittance passive (the theory note).
+      axis. Passive at any ratio; it sets the inertia the robot renders, M_d M_a/(M_d +
+      M_a) at high frequency (the theory note, 2 and 5).
     - ``gain_ratio: [-]`` the rest point moves at gain_ratio × the network's rate
       (β = gain_ratio·α SᵀS; passivity holds for any β ≥ 0, so it may assist more than
       the paper's lane can); the network itself adapts at the estimator's α.
@@ -89,8 +96,14 @@ class AssistParams:
       near 0 at rest. A threshold of 0 switches the guard off.
     - ``tare_s: [s]`` the sensor offset is averaged over the first tare_s of a run, as a
       robot application zeroes its force sensor at start, and subtracted (0: no tare).
-    - ``force_cutoff_hz: [Hz]`` first-order low-pass of the force this lane acts on
-      (0: none), so that sensor noise does not reach the torque through (28).
+    - ``force_cutoff_hz: [Hz]`` first-order low-pass of the force the inner loop (28)
+      compensates and of the reference acceleration ẍ_r it feeds forward (0: none), so
+      that sensor noise does not reach the torque at the rate limit.
+    - ``admittance_cutoff_hz: [Hz]`` first-order low-pass of the force that drives the
+      admittance, the rest point and the target impedance (7) (0: none). It sits above
+      ``force_cutoff_hz``: a lag in this path delays the rendered admittance's answer
+      to the human's force, which made a light rest point diverge with stiff, very
+      damped humans (docs/robust_intent.md, 4); in the feed-forward paths it does not.
     - brake: while the measured force opposes the rest point's motion (the human slows
       it down), the rest point gets a second damper whose force is ``brake_gain: [-]`` ×
       the opposing force (the human's braking is amplified by 1 + brake_gain), at most
@@ -120,6 +133,7 @@ class AssistParams:
     velocity_floor: float = 0.01
     edge_deceleration: float = 2.0
     force_cutoff_hz: float = 20.0
+    admittance_cutoff_hz: float = 100.0
     tare_s: float = 0.1
     brake_rate: float = 0.0
     brake_gain: float = 1.0
@@ -134,6 +148,10 @@ class AssistParams:
             raise ConfigError(f"must be >= 0, got {self.gain_ratio!r}", key="assist.gain_ratio")
         if self.leash is not None and not (math.isfinite(self.leash) and self.leash > 0):
             raise ConfigError(f"must be > 0, got {self.leash!r}", key="assist.leash")
+        for name in ("force_cutoff_hz", "admittance_cutoff_hz"):
+            fc = getattr(self, name)
+            if not (math.isfinite(fc) and fc >= 0):
+                raise ConfigError(f"must be finite and >= 0 [Hz], got {fc!r}", key="assist." + name)
         if not (math.isfinite(self.tare_s) and 0 <= self.tare_s <= 5.0):
             raise ConfigError(f"must be in [0, 5] s, got {self.tare_s!r}", key="assist.tare_s")
         lo, hi = self.joint_speed_fade
@@ -261,6 +279,7 @@ def pack_rest_params(
     p[RP_LEASH] = assist.leash if assist.leash is not None else -1.0
     p[RP_WSM] = assist.workspace_margin
     p[RP_FLP] = SensorParams(cutoff_hz=assist.force_cutoff_hz).filter_coefficient(dt)
+    p[RP_ALP] = SensorParams(cutoff_hz=assist.admittance_cutoff_hz).filter_coefficient(dt)
     p[RP_OSC_ON] = assist.oscillation_threshold
     p[RP_OSC_HP] = 2.0 * math.pi * assist.oscillation_band_hz
     p[RP_OSC_T] = assist.oscillation_window
@@ -362,10 +381,12 @@ def rest_step(
                 state[S_TARE_N, i] += 1.0
         for i in range(nh):
             f[i] -= state[S_TARE, i]
-        if rp[RP_FLP] < 1.0:  # low-pass the force this lane acts on (AssistParams)
-            for i in range(nh):
-                state[S_FLP, i] += rp[RP_FLP] * (f[i] - state[S_FLP, i])
-                f[i] = state[S_FLP, i]
+        # two low-passes of the force (AssistParams): the inner loop's (S_FLP, read by the
+        # lane kernel) and the admittance's, which replaces f in place
+        for i in range(nh):
+            state[S_FLP, i] += rp[RP_FLP] * (f[i] - state[S_FLP, i])
+            state[S_FADM, i] += rp[RP_ALP] * (f[i] - state[S_FADM, i])
+            f[i] = state[S_FADM, i]
         # conditional integration (below): no push and no adaptation on an axis whose
         # rest point sits on its leash or on the workspace margin while the force pushes
         # it further out

@@ -152,7 +152,8 @@ class AssistSection(_Strict):
     gain_recovery_time: Positive = 1.0  # [s]
     velocity_floor: Positive = 0.01  # [m/s or rad/s]
     edge_deceleration: Positive = 2.0  # [m/s² or rad/s²]
-    force_cutoff_hz: NonNeg = 20.0  # [Hz] 0: no filter
+    force_cutoff_hz: NonNeg = 20.0  # [Hz] the inner loop's force and ẍ_r; 0: no filter
+    admittance_cutoff_hz: NonNeg = 100.0  # [Hz] the force the admittance integrates
     tare_s: Annotated[float, Field(ge=0, le=5, allow_inf_nan=False)] = 0.1  # [s]
     brake_rate: NonNeg = 0.0  # [1/s] full brake: damping brake_rate × M_a; 0: none
     brake_gain: NonNeg = 1.0  # [-] brake force per unit of opposing force

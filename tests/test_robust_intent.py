@@ -107,20 +107,24 @@ def test_out_of_reach_rest_point_stays_within_its_leash() -> None:
 
 
 @pytest.mark.parametrize("robot", ["paper_time_varying", "panda_reach"])
-def test_rendered_admittance_is_passive_at_the_bound(robot: str) -> None:
+def test_rendered_admittance_is_passive_for_any_rest_mass(robot: str) -> None:
     """The series rest point (mass M_a, damper 1/β) beside the target impedance
-    (M_d, C_d, G_d = 0): with M_a >= M_d the admittance Y(jω) = 1/(M_d jω + C_d) +
-    1/(M_a jω + 1/β) has Re Y >= 0 at every ω (docs/robust_intent.md), and the shipped
-    scenarios use M_a = M_d."""
+    (M_d, C_d, G_d = 0): Y(jω) = 1/(M_d jω + C_d) + 1/(M_a jω + 1/β) has Re Y >= 0 at every
+    ω for every M_a > 0 and β >= 0 (a sum of positive-real functions; docs/robust_intent.md,
+    2), the shipped mass included, and at high frequency the robot renders the two
+    masses in series, M_d M_a/(M_d + M_a)."""
     sc = load_scenario(robot)
     cfg = sc.build_lane_configs()["intent_robust"]
-    assert cfg.assist.mass_ratio >= 1.0
     M_d, C_d = cfg.impedance.M_d[0], cfg.impedance.C_d[0]
-    M_a = cfg.assist.mass_ratio * M_d
-    for beta in (1e-3, 0.3, 3.0, 300.0):
-        w = np.logspace(-2, 4, 400)
-        Y = 1 / (M_d * 1j * w + C_d) + 1 / (M_a * 1j * w + 1 / beta)
-        assert np.all(Y.real >= 0)
+    w = np.logspace(-2, 4, 400)
+    for ratio in (0.05, cfg.assist.mass_ratio, 1.0, 5.0):
+        M_a = ratio * M_d
+        for beta in (1e-3, 0.3, 3.0, 300.0):
+            Y = 1 / (M_d * 1j * w + C_d) + 1 / (M_a * 1j * w + 1 / beta)
+            assert np.all(Y.real >= 0)
+        wh = 1e6  # [rad/s]
+        Yh = 1 / (M_d * 1j * wh + C_d) + 1 / (M_a * 1j * wh + 1 / 3.0)
+        assert (1 / (Yh * 1j * wh)).real == pytest.approx(M_d * M_a / (M_d + M_a), rel=1e-3)
 
 
 def test_assist_params_are_validated() -> None:
@@ -133,6 +137,8 @@ def test_assist_params_are_validated() -> None:
         {"brake_time": 0.0},
         {"brake_speed": 0.0},
         {"joint_speed_fade": (0.8, 0.6)},
+        {"force_cutoff_hz": -1.0},
+        {"admittance_cutoff_hz": float("nan")},
     ):
         with pytest.raises(Exception, match="assist"):
             AssistParams(**bad)  # type: ignore[arg-type]
@@ -294,3 +300,29 @@ def test_hold_speed_counts_only_settled_holds_of_the_intention() -> None:
     assert hold_speed_rms(t, x_Hd, 3.0 * xd) == pytest.approx(3.0 * amp / np.sqrt(2), rel=1e-3)
     moving = np.sin(t)[:, None] * np.ones((1, 3))  # never still
     assert hold_speed_rms(t, moving, xd) is None
+
+
+def test_a_lag_in_the_admittance_path_is_what_destabilises_a_stiff_damped_human() -> None:
+    """A stiff, very damped human with a reflex delay (panda-00078 of the shipped
+    population: G_H 1449 N/m, C_H 284 N·s/m): the robust lane as shipped runs stably; the
+    same lane with its admittance's force filtered at the inner loop's 20 Hz diverges
+    (docs/robust_intent.md, 4: why the two cutoffs differ)."""
+    from hri_core.metrics import stability
+
+    human = [
+        "limb.G_H=[1449.0, 1449.0, 1449.0]",
+        "limb.C_H=[284.0, 284.0, 284.0]",
+        "limb.M_H=[0.135, 0.135, 0.135]",
+        "limb.delay=0.093",
+        "limb.delayed_fraction=0.155",
+        "intention.reaches.0.target=[0.0, -0.266, -0.155]",
+        "intention.reaches.0.duration=2.2",
+        "duration=4.0",
+        "metrics.compare_model_based=false",
+    ]
+    verdict = {}
+    for fc in (100.0, 20.0):
+        sc = load_scenario("panda_reach", [*human, f"assist.admittance_cutoff_hz={fc}"])
+        lanes = run_scenario(sc, lanes=["fixed", "intent_robust"]).summary()["lanes"]
+        verdict[fc] = stability(lanes["intent_robust"], lanes["fixed"])["stable"]
+    assert verdict == {100.0: True, 20.0: False}
