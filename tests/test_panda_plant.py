@@ -296,10 +296,10 @@ def test_step_never_raises_on_bad_values(
     assert plant.warning_counts[W.mjWARN_BADCTRL] == 1
     step_expect(zero7, nan3, 1, 1)  # NaN force -> NaN qacc: MuJoCo resets the state
     assert plant.warning_counts[W.mjWARN_BADQACC] == 1
-    # again: MuJoCo's own counters read 1 before and after (the reset zeroed them)
-    assert plant.data.warning.number[W.mjWARN_BADQACC] == 1
+    # again: MuJoCo's own counters do not show it (before 4.1 the reset zeroed them and
+    # counted 1 again; 4.1 neither warns nor resets, and SimHealth resets the NaN state),
+    # but the plant's bookkeeping does, and the state is finite
     step_expect(zero7, nan3, 1, 2)
-    assert plant.data.warning.number[W.mjWARN_BADQACC] == 1
     assert plant.warning_counts[W.mjWARN_BADQACC] == 2
     step_expect(zero7, np.array([1e300, 0.0, 0.0]), 1, 3)  # huge force
     step_expect(zero7, zero3, 0, 3)  # healthy again (from qpos0)

@@ -432,7 +432,7 @@ class PandaPlant:
             m, d, f_human, self._zero3, self._site_xpos, self._tcp_body, self._qfrc_applied
         )
         mujoco.mj_step2(m, d)  # forces, acceleration (and sensors), integration
-        self.health.after_step()
+        self.health.after_step(self.model)
 
     @property
     def last_step_warnings(self) -> int:

@@ -12,6 +12,8 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+MAX_STATE = float(mujoco.mjMAXVAL)  # a larger |qpos| or |qvel| is a bad state for MuJoCo
+
 
 class SimHealth:
     """Call :meth:`before_step` and :meth:`after_step` around every ``mj_step``."""
@@ -39,8 +41,26 @@ class SimHealth:
         self._before = self._mj_warn.tobytes()  # 28 bytes; cheaper than a sum (0.1 vs 1.2 µs)
         self._t0 = self._d.time
 
-    def after_step(self) -> None:
-        time_ok = abs(self._d.time - self._t0 - self._dt) <= self._half_dt
+    def after_step(self, model: mujoco.MjModel | None = None) -> None:
+        """Book this step's warnings and resets. With ``model``, a state MuJoCo left
+        non-finite or huge without a warning or a reset is reset here as MuJoCo would
+        (``mj_resetData``: qpos0) and counted as a bad-state warning and a reset. MuJoCo
+        4.1 does so when a bad-state warning repeats, and sees a huge state only at the
+        next step."""
+        d = self._d
+        if model is not None and not (
+            np.abs(d.qpos).max() <= MAX_STATE and np.abs(d.qvel).max() <= MAX_STATE
+        ):  # NaN fails the comparison too
+            if (
+                self._mj_warn.tobytes() == self._before
+                and abs(d.time - self._t0 - self._dt) <= self._half_dt
+            ):
+                mujoco.mj_resetData(model, d)
+                self.warning_counts[self._bad_state[-1]] += 1
+                self.sim_resets += 1
+                self.last_step_warnings = 1
+                return
+        time_ok = abs(d.time - self._t0 - self._dt) <= self._half_dt
         if time_ok and self._mj_warn.tobytes() == self._before:
             self.last_step_warnings = 0  # the hot path
             return

@@ -157,7 +157,7 @@ class WristPlant:
         self._qfrc[0] = f_human[0]
         self.health.before_step()
         mujoco.mj_step(self.model, self.data)
-        self.health.after_step()
+        self.health.after_step(self.model)
 
     def handle_acceleration(self) -> FloatArray:
         return self.data.qacc
