@@ -455,8 +455,7 @@ def lane_kernel(
     if rest == R_ROBUST:  # the robust policy's inner loop sees the low-passed force and
         # ẍ_r, and its admittance the lightly filtered one (AssistParams.force_cutoff_hz)
         kf = cfg[C_RP0 + RP_FLP]
-        f_ctrl = f_seen.copy()
-        for i in range(nh):
+        for i in range(nh):  # f_seen is not read after (7): overwritten in place
             f_ctrl[i] = osc[S_FLP, i]
             osc[S_XRDD, i] += kf * (xr_ddot[i] - osc[S_XRDD, i])
             xr_ddot[i] = osc[S_XRDD, i]

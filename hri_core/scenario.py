@@ -140,26 +140,32 @@ class SensorSection(_Strict):
     seed: int = 0
 
 
+_ASSIST = AssistParams()  # the defaults of [assist] are AssistParams' own
+
+
 class AssistSection(_Strict):
-    mass_ratio: Positive = 1.0
-    gain_ratio: NonNeg = 1.0
-    leash: Positive | None = None  # [m or rad]
-    workspace_margin: NonNeg = 0.02  # [m or rad]
-    oscillation_threshold: NonNeg = 0.2  # [-] 0 switches the guard off
-    oscillation_band_hz: Positive = 2.5  # [Hz]
-    oscillation_window: Positive = 0.15  # [s]
-    gain_fall_time: Positive = 0.05  # [s]
-    gain_recovery_time: Positive = 1.0  # [s]
-    velocity_floor: Positive = 0.01  # [m/s or rad/s]
-    edge_deceleration: Positive = 2.0  # [m/s² or rad/s²]
-    force_cutoff_hz: NonNeg = 20.0  # [Hz] the inner loop's force and ẍ_r; 0: no filter
-    admittance_cutoff_hz: NonNeg = 100.0  # [Hz] the force the admittance integrates
-    tare_s: Annotated[float, Field(ge=0, le=5, allow_inf_nan=False)] = 0.1  # [s]
-    brake_rate: NonNeg = 0.0  # [1/s] full brake: damping brake_rate × M_a; 0: none
-    brake_gain: NonNeg = 1.0  # [-] brake force per unit of opposing force
-    brake_speed: Positive = 0.01  # [m/s or rad/s] the brake fades out below this speed
-    brake_time: Positive = 0.2  # [s] lag of the brake's damping
-    joint_speed_fade: tuple[float, float] = (0.5, 0.75)  # [-] of the joints' speed limits
+    """``[assist]``: AssistParams' fields (units and meaning in its docstring), validated by
+    type; the defaults are AssistParams' own, so they are defined once."""
+
+    mass_ratio: Positive = _ASSIST.mass_ratio
+    gain_ratio: NonNeg = _ASSIST.gain_ratio
+    leash: Positive | None = _ASSIST.leash  # [m or rad]
+    workspace_margin: NonNeg = _ASSIST.workspace_margin  # [m or rad]
+    oscillation_threshold: NonNeg = _ASSIST.oscillation_threshold  # [-]
+    oscillation_band_hz: Positive = _ASSIST.oscillation_band_hz  # [Hz]
+    oscillation_window: Positive = _ASSIST.oscillation_window  # [s]
+    gain_fall_time: Positive = _ASSIST.gain_fall_time  # [s]
+    gain_recovery_time: Positive = _ASSIST.gain_recovery_time  # [s]
+    velocity_floor: Positive = _ASSIST.velocity_floor  # [m/s or rad/s]
+    edge_deceleration: Positive = _ASSIST.edge_deceleration  # [m/s² or rad/s²]
+    force_cutoff_hz: NonNeg = _ASSIST.force_cutoff_hz  # [Hz]
+    admittance_cutoff_hz: NonNeg = _ASSIST.admittance_cutoff_hz  # [Hz]
+    tare_s: Annotated[float, Field(ge=0, le=5, allow_inf_nan=False)] = _ASSIST.tare_s  # [s]
+    brake_rate: NonNeg = _ASSIST.brake_rate  # [1/s]
+    brake_gain: NonNeg = _ASSIST.brake_gain  # [-]
+    brake_speed: Positive = _ASSIST.brake_speed  # [m/s or rad/s]
+    brake_time: Positive = _ASSIST.brake_time  # [s] lag of the brake's damping
+    joint_speed_fade: tuple[float, float] = _ASSIST.joint_speed_fade  # [-]
 
 
 class LaneSection(_Strict):

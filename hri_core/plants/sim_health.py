@@ -48,20 +48,20 @@ class SimHealth:
         4.1 does so when a bad-state warning repeats, and sees a huge state only at the
         next step."""
         d = self._d
-        if model is not None and not (
-            np.abs(d.qpos).max() <= MAX_STATE and np.abs(d.qvel).max() <= MAX_STATE
-        ):  # NaN fails the comparison too
-            if (
-                self._mj_warn.tobytes() == self._before
-                and abs(d.time - self._t0 - self._dt) <= self._half_dt
-            ):
-                mujoco.mj_resetData(model, d)
-                self.warning_counts[self._bad_state[-1]] += 1
-                self.sim_resets += 1
-                self.last_step_warnings = 1
-                return
         time_ok = abs(d.time - self._t0 - self._dt) <= self._half_dt
-        if time_ok and self._mj_warn.tobytes() == self._before:
+        quiet = self._mj_warn.tobytes() == self._before  # no new MuJoCo warning
+        if (
+            model is not None
+            and time_ok
+            and quiet
+            and not (np.abs(d.qpos).max() <= MAX_STATE and np.abs(d.qvel).max() <= MAX_STATE)
+        ):  # NaN fails the comparison too
+            mujoco.mj_resetData(model, d)
+            self.warning_counts[self._bad_state[-1]] += 1
+            self.sim_resets += 1
+            self.last_step_warnings = 1
+            return
+        if time_ok and quiet:
             self.last_step_warnings = 0  # the hot path
             return
         warn = self._mj_warn
