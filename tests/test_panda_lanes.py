@@ -23,8 +23,9 @@ HARD = [SCENARIOS / f"{n}.toml" for n in ("panda_heavy_hand", "panda_noisy_senso
 
 
 # peak-force ratio the robust lane must keep: a quarter, but a third with Franka's ~1 N of
-# sensor noise, which a light rest point passes on to the human (measured 0.29 at mass
-# ratio 0.3, 0.165 at mass ratio 1 with one 20 Hz filter; docs/robust_intent.md, 5)
+# sensor noise, which a light rest point passes on to the human (measured 0.316 as
+# shipped, 0.29 with the inner loop's filter at 20 Hz, 0.165 at mass ratio 1 with one
+# 20 Hz filter; docs/robust_intent.md, 5)
 PEAK_RATIO = {"panda_noisy_sensor": 1 / 3}
 
 

@@ -305,8 +305,9 @@ def test_hold_speed_counts_only_settled_holds_of_the_intention() -> None:
 def test_a_lag_in_the_admittance_path_is_what_destabilises_a_stiff_damped_human() -> None:
     """A stiff, very damped human with a reflex delay (panda-00078 of the shipped
     population: G_H 1449 N/m, C_H 284 N·s/m): the robust lane as shipped runs stably; the
-    same lane with its admittance's force filtered at the inner loop's 20 Hz diverges
-    (docs/robust_intent.md, 4: why the two cutoffs differ)."""
+    same lane with its admittance's force filtered at 10 Hz diverges, and so does one
+    with both the admittance's and the inner loop's force at 20 Hz (the earlier design;
+    docs/robust_intent.md, 4: why the cutoffs differ)."""
     from hri_core.metrics import stability
 
     human = [
@@ -320,9 +321,17 @@ def test_a_lag_in_the_admittance_path_is_what_destabilises_a_stiff_damped_human(
         "duration=4.0",
         "metrics.compare_model_based=false",
     ]
+    shipped = load_scenario("panda_reach").build_lane_configs()["intent_robust"].assist
+    cases = {  # (admittance cutoff, inner loop's cutoff) [Hz]
+        "shipped": (shipped.admittance_cutoff_hz, shipped.force_cutoff_hz),
+        "lagged admittance": (10.0, shipped.force_cutoff_hz),
+        "one 20 Hz filter": (20.0, 20.0),
+    }
     verdict = {}
-    for fc in (100.0, 20.0):
-        sc = load_scenario("panda_reach", [*human, f"assist.admittance_cutoff_hz={fc}"])
+    for name, (fa, fc) in cases.items():
+        sets = [f"assist.admittance_cutoff_hz={fa}", f"assist.force_cutoff_hz={fc}"]
+        sc = load_scenario("panda_reach", [*human, *sets])
         lanes = run_scenario(sc, lanes=["fixed", "intent_robust"]).summary()["lanes"]
-        verdict[fc] = stability(lanes["intent_robust"], lanes["fixed"])["stable"]
-    assert verdict == {100.0: True, 20.0: False}
+        verdict[name] = stability(lanes["intent_robust"], lanes["fixed"])["stable"]
+    assert shipped.admittance_cutoff_hz > 10.0 and shipped.force_cutoff_hz < 20.0
+    assert verdict == {"shipped": True, "lagged admittance": False, "one 20 Hz filter": False}
