@@ -11,7 +11,7 @@ import sys
 import tempfile
 import time
 import urllib.request
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -104,6 +104,26 @@ def browser() -> Iterator[Any]:
         b = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
         yield b
         b.close()
+
+
+@pytest.fixture()
+def new_page(browser: Any) -> Iterator[Callable[..., Any]]:
+    """``new_page(width, height)``: a page in a browser context of its own. Every
+    context a test opened is closed when it ends, failed or not, so that a page left
+    rendering WebGL does not slow down the tests after it."""
+    contexts: list[Any] = []
+
+    def make(width: int = 1600, height: int = 900) -> Any:
+        ctx = browser.new_context(viewport={"width": width, "height": height})
+        contexts.append(ctx)
+        return ctx.new_page()
+
+    yield make
+    for ctx in contexts:
+        try:
+            ctx.close()
+        except Exception:  # the browser may be gone already: nothing left to close
+            pass
 
 
 @pytest.fixture()

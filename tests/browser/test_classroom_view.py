@@ -12,6 +12,7 @@ import pytest
 
 from ..helpers import wait_for
 from ..viser_client import ViserClient
+from .pages import VIEW_TIMEOUT_MS, wait_for_view
 
 pytestmark = pytest.mark.browser
 
@@ -22,13 +23,11 @@ def _room(server) -> dict:  # type: ignore[no-untyped-def]
 
 
 def test_each_student_gets_own_arms_and_a_full_room_says_so(
-    classroom_server, browser, artifacts
+    classroom_server, new_page, artifacts
 ) -> None:  # type: ignore[no-untyped-def]
-    page = browser.new_context(viewport={"width": 1600, "height": 900}).new_page()
+    page = new_page(1600, 900)
     page.goto(classroom_server.view)
-    page.wait_for_selector("canvas", timeout=60_000)
-    page.get_by_text("Fixed-rest impedance", exact=True).first.wait_for(timeout=90_000)
-    page.get_by_text("Robust intention estimation", exact=True).last.wait_for(timeout=90_000)
+    wait_for_view(page, "Fixed-rest impedance", "Robust intention estimation", settle_ms=0)
     other = ViserClient(f"ws://127.0.0.1:{classroom_server.port}")
     try:
         wait_for(
@@ -38,21 +37,19 @@ def test_each_student_gets_own_arms_and_a_full_room_says_so(
         )
         page.wait_for_timeout(5000)
         assert page.get_by_text("Human force f").count() >= 2
-        page.screenshot(path=str(artifacts / "classroom_seat.png"), timeout=90_000)
+        page.screenshot(path=str(artifacts / "classroom_seat.png"), timeout=VIEW_TIMEOUT_MS)
         room = _room(classroom_server)
         assert room["taken"] == 2
         assert len({c["realtime"]["pid"] for c in room["clients"]}) == 2
         page.close()  # frees seat 1 ...
         wait_for(lambda: _room(classroom_server)["taken"] == 1, what="seat 1 freed")
-        third = browser.new_context(viewport={"width": 1200, "height": 700}).new_page()
+        third = new_page(1200, 700)
         third.goto(classroom_server.view)  # ... which the next student takes
-        third.get_by_text("Fixed-rest impedance", exact=True).first.wait_for(timeout=90_000)
-        fourth = browser.new_context(viewport={"width": 1200, "height": 700}).new_page()
+        wait_for_view(third, "Fixed-rest impedance", settle_ms=0)
+        fourth = new_page(1200, 700)
         fourth.goto(classroom_server.view)
-        fourth.get_by_text("The classroom is full").first.wait_for(timeout=60_000)
-        fourth.screenshot(path=str(artifacts / "classroom_full.png"), timeout=90_000)
+        fourth.get_by_text("The classroom is full").first.wait_for(timeout=VIEW_TIMEOUT_MS)
+        fourth.screenshot(path=str(artifacts / "classroom_full.png"), timeout=VIEW_TIMEOUT_MS)
         assert _room(classroom_server)["turned_away"] >= 1
-        third.close()
-        fourth.close()
     finally:
         other.close()

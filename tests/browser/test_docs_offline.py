@@ -14,8 +14,8 @@ pytestmark = pytest.mark.browser
 LOOPBACK = {"127.0.0.1", "localhost", "::1", "[::1]"}
 
 
-def test_docs_render_with_every_non_loopback_request_blocked(server, browser, artifacts) -> None:  # type: ignore[no-untyped-def]
-    ctx = browser.new_context(viewport={"width": 1366, "height": 768})
+def test_docs_render_with_every_non_loopback_request_blocked(server, new_page, artifacts) -> None:  # type: ignore[no-untyped-def]
+    page = new_page(1366, 768)
     blocked: list[str] = []
     served: list[str] = []
 
@@ -28,8 +28,7 @@ def test_docs_render_with_every_non_loopback_request_blocked(server, browser, ar
             blocked.append(url)
             route.abort()
 
-    ctx.route("**/*", gate)
-    page = ctx.new_page()
+    page.route("**/*", gate)
     page.goto(server.api + "/docs")
     page.locator(".swagger-ui .info .title").wait_for(timeout=60_000)
     title = page.locator(".swagger-ui .info .title").inner_text()
@@ -41,4 +40,3 @@ def test_docs_render_with_every_non_loopback_request_blocked(server, browser, ar
     assert n_ops >= 10  # the REST endpoints are listed
     assert any(u.endswith("/openapi.json") for u in served)
     assert blocked == []  # nothing even tried to leave the machine
-    ctx.close()

@@ -16,25 +16,22 @@ import numpy as np
 import pytest
 
 from ..helpers import http_get, http_send
+from .pages import VIEW_TIMEOUT_MS, wait_for_view
 
 pytestmark = pytest.mark.browser
 
 
-def _open(browser: Any, url: str) -> Any:
-    page = browser.new_context(viewport={"width": 1600, "height": 900}).new_page()
+def _open(new_page: Any, url: str) -> Any:
+    page = new_page(1600, 900)
     page.goto(url)
-    page.wait_for_selector("canvas", timeout=60_000)
-    page.get_by_text("Fixed-rest impedance", exact=True).first.wait_for(timeout=60_000)
-    page.get_by_text("Robust intention estimation", exact=True).first.wait_for(timeout=60_000)
-    page.wait_for_timeout(8000)  # first WebGL frames (SwiftShader) and chart data
-    return page
+    return wait_for_view(page, "Fixed-rest impedance", "Robust intention estimation")
 
 
-def test_page_shows_both_arms_and_panels(server, browser, artifacts) -> None:  # type: ignore[no-untyped-def]
-    page = _open(browser, server.view)
+def test_page_shows_both_arms_and_panels(server, new_page, artifacts) -> None:  # type: ignore[no-untyped-def]
+    page = _open(new_page, server.view)
     assert page.get_by_text("Human force f").count() >= 2  # a force chart in each lane panel
     shot = artifacts / "e2e_page.png"
-    page.screenshot(path=str(shot), timeout=90_000)
+    page.screenshot(path=str(shot), timeout=VIEW_TIMEOUT_MS)
     # the 3D canvas drew something (not a blank frame): many distinct colours
     from PIL import Image
 
@@ -44,9 +41,9 @@ def test_page_shows_both_arms_and_panels(server, browser, artifacts) -> None:  #
 
 
 def test_rest_handle_moves_both_arms_and_intent_needs_less_force(
-    server, browser, artifacts
+    server, new_page, artifacts
 ) -> None:  # type: ignore[no-untyped-def]
-    page = _open(browser, server.view)
+    page = _open(new_page, server.view)
     http_send(server.api + "/api/params", "PUT", {"right_lane": "intent"})  # the paper's claim
     try:
         _sweep_and_compare(server, page, artifacts)
@@ -78,7 +75,7 @@ def _sweep_and_compare(server: Any, page: Any, artifacts: Any) -> None:
         time.sleep(0.05)
     time.sleep(1.5)  # the running metrics are refreshed once a second
     s1 = http_get(server.api + "/api/state")
-    page.screenshot(path=str(artifacts / "e2e_rest_motion.png"), timeout=90_000)
+    page.screenshot(path=str(artifacts / "e2e_rest_motion.png"), timeout=VIEW_TIMEOUT_MS)
     for n in ("fixed", "intent"):
         assert moved[n] > 0.01, (n, moved)  # both arms followed the handle
     m = s1["metrics"]
@@ -88,11 +85,11 @@ def _sweep_and_compare(server: Any, page: Any, artifacts: Any) -> None:
 
 
 def test_the_lane_picker_puts_the_papers_policy_on_the_right_arm(
-    server, browser, artifacts
+    server, new_page, artifacts
 ) -> None:  # type: ignore[no-untyped-def]
     """The GUI's lane picker: open the (collapsed) folder, choose the paper's lane for the
     right arm; the server runs it, and the right panel and 3D label say so."""
-    page = _open(browser, server.view)
+    page = _open(new_page, server.view)
     try:
         page.get_by_text("Arms' lanes & the human").first.click()
         box = page.get_by_label("Right arm")
@@ -104,10 +101,11 @@ def test_the_lane_picker_puts_the_papers_policy_on_the_right_arm(
                 break
             time.sleep(0.2)
         assert http_get(server.api + "/api/lanes")["slots"]["intent"]["name"] == "intent"
-        page.get_by_text("Intention estimation (paper)", exact=True).first.wait_for(timeout=60_000)
+        paper = page.get_by_text("Intention estimation (paper)", exact=True).filter(visible=True)
+        paper.first.wait_for(timeout=VIEW_TIMEOUT_MS)
         page.get_by_text("M_H (hand)").first.wait_for(timeout=10_000)  # the human's fields
         page.wait_for_timeout(3000)
-        page.screenshot(path=str(artifacts / "e2e_lane_picker.png"), timeout=90_000)
+        page.screenshot(path=str(artifacts / "e2e_lane_picker.png"), timeout=VIEW_TIMEOUT_MS)
     finally:
         http_send(server.api + "/api/params", "PUT", {"right_lane": "intent_robust"})
         page.close()
@@ -127,11 +125,11 @@ def _gizmo_pixels(png: str) -> np.ndarray:
     return np.column_stack([xs + x_lo, ys])
 
 
-def test_dragging_the_gizmo_moves_the_handle(server, browser, artifacts) -> None:  # type: ignore[no-untyped-def]
+def test_dragging_the_gizmo_moves_the_handle(server, new_page, artifacts) -> None:  # type: ignore[no-untyped-def]
     http_send(server.api + "/api/reset", "POST")
-    page = _open(browser, server.view)
+    page = _open(new_page, server.view)
     before = artifacts / "e2e_drag_before.png"
-    page.screenshot(path=str(before), timeout=90_000)
+    page.screenshot(path=str(before), timeout=VIEW_TIMEOUT_MS)
     pts = _gizmo_pixels(str(before))
     assert len(pts) > 20, "the handle gizmo's arrow is not visible"
     # the arrow's pixels: start on them, move along the arrow's screen direction
@@ -149,7 +147,7 @@ def test_dragging_the_gizmo_moves_the_handle(server, browser, artifacts) -> None
         page.wait_for_timeout(120)
     page.wait_for_timeout(500)
     state = http_get(server.api + "/api/state")
-    page.screenshot(path=str(artifacts / "e2e_drag_during.png"), timeout=90_000)
+    page.screenshot(path=str(artifacts / "e2e_drag_during.png"), timeout=VIEW_TIMEOUT_MS)
     page.mouse.up()
     h1 = np.array(state["handle"])
     print("handle moved by", h1 - h0, "source", state["handle_source"])

@@ -25,17 +25,15 @@ from app.scene import LANE_Y, camera_for
 from app.viz_assets import FIXED, INTENT
 
 from ..helpers import http_get, http_send
+from .pages import VIEW_TIMEOUT_MS, wait_for_view
 
 pytestmark = pytest.mark.browser
 
 
-def _open(browser: Any, url: str, width: int, height: int) -> Any:
-    page = browser.new_context(viewport={"width": width, "height": height}).new_page()
+def _open(new_page: Any, url: str, width: int, height: int) -> Any:
+    page = new_page(width, height)
     page.goto(url)
-    page.wait_for_selector("canvas", timeout=180_000)  # slow on a loaded 2-core machine
-    page.get_by_text("Robust intention estimation", exact=True).first.wait_for(timeout=180_000)
-    page.wait_for_timeout(8000)  # first WebGL frames (SwiftShader) and the framing
-    return page
+    return wait_for_view(page, "Robust intention estimation")  # and the first framing
 
 
 def _view_canvas(page: Any) -> dict[str, float]:
@@ -122,9 +120,9 @@ def _input_for(page: Any, label: str) -> Any:
     return page.get_by_label(label, exact=True).first
 
 
-def test_1366x768_after_a_04_m_move(server, browser, artifacts) -> None:  # type: ignore[no-untyped-def]
+def test_1366x768_after_a_04_m_move(server, new_page, artifacts) -> None:  # type: ignore[no-untyped-def]
     http_send(server.api + "/api/reset", "POST")
-    page = _open(browser, server.view, 1366, 768)
+    page = _open(new_page, server.view, 1366, 768)
     _close_toast(page)
     home = np.array(http_get(server.api + "/api/state")["home"])
     target = home + np.array([0.0, -0.4, 0.0])  # 0.4 m toward the left (fixed) arm
@@ -135,7 +133,7 @@ def test_1366x768_after_a_04_m_move(server, browser, artifacts) -> None:  # type
         time.sleep(0.05)
     page.wait_for_timeout(6000)  # the arms follow; a few frames render
     shot = artifacts / "first_view_1366_moved.png"
-    page.screenshot(path=str(shot), timeout=180_000)
+    page.screenshot(path=str(shot), timeout=VIEW_TIMEOUT_MS)
     state = http_get(server.api + "/api/state")
     moved = {
         n: float(np.linalg.norm(np.asarray(state["lanes"][n]["x"]) - home))
@@ -165,7 +163,7 @@ def test_1366x768_after_a_04_m_move(server, browser, artifacts) -> None:  # type
     warnings = page.get_by_text("⚠", exact=False).filter(has_text="C_H")
     warnings.first.wait_for(timeout=30_000)
     page.wait_for_timeout(1500)
-    page.screenshot(path=str(artifacts / "first_view_1366_invalid.png"), timeout=180_000)
+    page.screenshot(path=str(artifacts / "first_view_1366_invalid.png"), timeout=VIEW_TIMEOUT_MS)
     f_box = _input_for(page, "C_H (human)").bounding_box()
     next_box = _input_for(page, "M_d (target)").bounding_box()
     assert f_box is not None and next_box is not None
@@ -183,11 +181,11 @@ def test_1366x768_after_a_04_m_move(server, browser, artifacts) -> None:  # type
     page.close()
 
 
-def test_1920x1080_frames_both_arms(server, browser, artifacts) -> None:  # type: ignore[no-untyped-def]
+def test_1920x1080_frames_both_arms(server, new_page, artifacts) -> None:  # type: ignore[no-untyped-def]
     http_send(server.api + "/api/reset", "POST")
-    page = _open(browser, server.view, 1920, 1080)
+    page = _open(new_page, server.view, 1920, 1080)
     _close_toast(page)
     shot = artifacts / "first_view_1920.png"
-    page.screenshot(path=str(shot), timeout=180_000)
+    page.screenshot(path=str(shot), timeout=VIEW_TIMEOUT_MS)
     print("arms found:", _check_arms_on_screen(page, server, str(shot)))
     page.close()

@@ -27,11 +27,11 @@ def _colours(png: Path) -> int:
     return len(np.unique(img.reshape(-1, 3), axis=0))
 
 
-def test_report_renders_offline(browser: Any, artifacts: Path, tmp_path: Path) -> None:
+def test_report_renders_offline(new_page: Any, artifacts: Path, tmp_path: Path) -> None:
     study = load_study(REPO / "studies" / "ci_wrist_grid.toml")
     res = run_study(study, tmp_path / "study", InlineEngine())
     assert res.report is not None
-    page = browser.new_context(viewport={"width": 1200, "height": 900}).new_page()
+    page = new_page(1200, 900)
     requested: list[str] = []
 
     def gate(route: Any) -> None:

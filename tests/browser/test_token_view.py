@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from .conftest import TOKEN
+from .pages import VIEW_TIMEOUT_MS, wait_for_view
 
 pytestmark = pytest.mark.browser
 
@@ -30,27 +31,24 @@ def _status(url: str, headers: dict[str, str] | None = None, data: Any = None) -
         return exc.code
 
 
-def test_view_without_token_is_refused_with_help(token_server, browser, artifacts) -> None:  # type: ignore[no-untyped-def]
-    page = browser.new_context().new_page()
+def test_view_without_token_is_refused_with_help(token_server, new_page, artifacts) -> None:  # type: ignore[no-untyped-def]
+    page = new_page(1280, 720)
     resp = page.goto(token_server.view)
     assert resp is not None and resp.status == 401
     assert "?token=" in page.content()
-    page.screenshot(path=str(artifacts / "token_view_refused.png"), timeout=90_000)
+    page.screenshot(path=str(artifacts / "token_view_refused.png"), timeout=VIEW_TIMEOUT_MS)
     wrong = page.goto(token_server.view + "?token=wrong")
     assert wrong is not None and wrong.status == 401
     page.close()
 
 
-def test_view_with_token_shows_the_demo(token_server, browser, artifacts) -> None:  # type: ignore[no-untyped-def]
-    page = browser.new_context(viewport={"width": 1600, "height": 900}).new_page()
+def test_view_with_token_shows_the_demo(token_server, new_page, artifacts) -> None:  # type: ignore[no-untyped-def]
+    page = new_page(1600, 900)
     page.goto(token_server.view + f"?token={TOKEN}")
-    page.wait_for_selector("canvas", timeout=60_000)
-    page.get_by_text("Fixed-rest impedance", exact=True).first.wait_for(timeout=60_000)
-    page.get_by_text("Robust intention estimation", exact=True).first.wait_for(timeout=60_000)
-    page.wait_for_timeout(8000)
+    wait_for_view(page, "Fixed-rest impedance", "Robust intention estimation")
     assert page.get_by_text("Human force f").count() >= 2
     shot = artifacts / "token_view.png"
-    page.screenshot(path=str(shot), timeout=90_000)
+    page.screenshot(path=str(shot), timeout=VIEW_TIMEOUT_MS)
     from PIL import Image
 
     img = np.asarray(Image.open(shot).convert("RGB"))[:, 400:1100]
@@ -69,14 +67,14 @@ def test_api_controls_and_reads_need_the_token_too(token_server) -> None:  # typ
     assert _status(api + "/api/handle", headers=auth, data=body) == 200
 
 
-def test_landing_page_asks_for_the_token_and_keeps_it(token_server, browser, artifacts) -> None:  # type: ignore[no-untyped-def]
+def test_landing_page_asks_for_the_token_and_keeps_it(token_server, new_page, artifacts) -> None:  # type: ignore[no-untyped-def]
     """The landing page shows its token form while /api/state says 401; after the token
     is entered the live status fills in, and a reload keeps it (the cookie)."""
-    page = browser.new_page(viewport={"width": 1000, "height": 900})
+    page = new_page(1000, 900)
     page.goto(token_server.api + "/")
     page.wait_for_selector("#token-box:not([hidden])", timeout=30_000)
     assert "locked" in page.inner_text("#status-line")
-    page.screenshot(path=str(artifacts / "landing_token_prompt.png"), timeout=90_000)
+    page.screenshot(path=str(artifacts / "landing_token_prompt.png"), timeout=VIEW_TIMEOUT_MS)
     page.fill("#token-box input[name=token]", "wrong-token")
     page.click("#token-box button")
     page.wait_for_selector("#token-wrong:not([hidden])", timeout=30_000)
@@ -90,6 +88,6 @@ def test_landing_page_asks_for_the_token_and_keeps_it(token_server, browser, art
     page.wait_for_function(
         "document.getElementById('status-line').textContent.includes('t = ')", timeout=30_000
     )
-    page.screenshot(path=str(artifacts / "landing_token_unlocked.png"), timeout=90_000)
+    page.screenshot(path=str(artifacts / "landing_token_unlocked.png"), timeout=VIEW_TIMEOUT_MS)
     assert page.goto(token_server.api + "/api/recordings").status == 200  # the cookie
     page.close()
