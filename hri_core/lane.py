@@ -451,16 +451,9 @@ def lane_kernel(
                 # Γ = K_d - Λ, eq. (20) with Λ unchanged (exact for G_d = 0: Λ = 0)
                 gains[1, i] = gains[4, i] * gains[2, i] - gains[0, i]
     impedance_reference(gains, dt, e, e_dot, xd_d, xdd_d, f_seen, f_l, z, xr_dot, xr_ddot)
-    f_ctrl = f_seen  # the force the inner loop compensates (the -f term of (28))
-    if rest == R_ROBUST:  # the robust policy's inner loop sees the low-passed force and
-        # ẍ_r, and its admittance the lightly filtered one (AssistParams.force_cutoff_hz)
-        kf = cfg[C_RP0 + RP_FLP]
-        for i in range(nh):  # f_seen is not read after (7): overwritten in place
-            f_ctrl[i] = osc[S_FLP, i]
-            osc[S_XRDD, i] += kf * (xr_ddot[i] - osc[S_XRDD, i])
-            xr_ddot[i] = osc[S_XRDD, i]
     # -- safety: the reference speed of the handle is bounded (SafetyParams.max_speed) ---
     vmax = cfg[C_VMAX]
+    scale = 1.0
     if vmax > 0.0:
         v2 = 0.0
         for i in range(nh):
@@ -471,9 +464,25 @@ def lane_kernel(
             aw[0] = scale
             for i in range(nh):
                 xr_dot[i] *= scale
-                xr_ddot[i] *= scale
                 z[i] = xd_task[i] - xr_dot[i]  # (27) with the bounded reference
             flags |= FLAG_SPEED_LIMIT
+    f_ctrl = f_seen  # the force the inner loop compensates (the -f term of (28))
+    if rest == R_ROBUST:  # the robust policy's inner loop sees the low-passed force and
+        # ẍ_r, and its admittance the lightly filtered one (AssistParams.force_cutoff_hz).
+        # While the reference speed is bounded the robot stops yielding and must hold the
+        # bounded reference against the human: the inner loop then compensates the force
+        # (7) sees, unlagged, and the low-pass restarts from it when the bound releases
+        # (with the 2 Hz lag a 50 N pull carried the Panda 16 % past the bound).
+        kf = cfg[C_RP0 + RP_FLP]
+        for i in range(nh):  # f_seen is not read after (7): overwritten in place
+            if scale < 1.0:
+                osc[S_FLP, i] = f_seen[i]
+            f_ctrl[i] = osc[S_FLP, i]
+            osc[S_XRDD, i] += kf * (xr_ddot[i] - osc[S_XRDD, i])
+            xr_ddot[i] = osc[S_XRDD, i]
+    if scale < 1.0:
+        for i in range(nh):
+            xr_ddot[i] *= scale
     # -- inner loop ---------------------------------------------------------------------------
     u = np.zeros(nt)
     phi = np.zeros(4)
