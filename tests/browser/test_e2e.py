@@ -91,9 +91,10 @@ def test_the_lane_picker_puts_the_papers_policy_on_the_right_arm(
     right arm; the server runs it, and the right panel and 3D label say so."""
     page = _open(new_page, server.view)
     try:
-        page.get_by_text("Arms' lanes & the human").first.click()
+        folder = page.get_by_text("Arms' lanes & the human").filter(visible=True)
+        folder.first.click(timeout=VIEW_TIMEOUT_MS)  # slow to settle on a loaded machine
         box = page.get_by_label("Right arm")
-        box.first.click()
+        box.first.click(timeout=VIEW_TIMEOUT_MS)
         page.get_by_role("option", name="intent", exact=True).click()
         deadline = time.monotonic() + 60
         while time.monotonic() < deadline:
