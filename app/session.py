@@ -25,7 +25,7 @@ import numpy as np
 from hri_core.errors import ConfigError
 from hri_core.impedance import ImpedanceParams
 from hri_core.lane import Lane
-from hri_core.metrics import live_warnings
+from hri_core.metrics import LiveWindow, live_warnings
 from hri_core.plants.base import PlantInfo
 from hri_core.run import axis_names
 from hri_core.safety import FLAG_STALE_INPUT, flag_names
@@ -36,6 +36,7 @@ from .live_params import (
     LIVE_DELAYED_FRACTION,
     STRUCTURAL,
     TEACHING_REFERENCE_SPEED,
+    TEACHING_SPEED,
     LiveParams,
     ParamsUpdate,
 )
@@ -490,7 +491,8 @@ class LiveSession(TelemetryReader):
             return out
 
     def _warnings(self) -> list[str]:
-        """Oscillation and windup warnings over the last second (metrics.live_warnings)."""
+        """Oscillation, windup and overspeed warnings over the last second
+        (metrics.live_warnings)."""
         n = min(self.tick_count, round(1.0 / self.dt), self.capacity)
         if n < 2:
             return []
@@ -500,16 +502,18 @@ class LiveSession(TelemetryReader):
             sl = lane.layout.slices()
             rows = lane.rows[idx]
             leash = lane.config.assist.leash if lane.config.rest == "intent_robust" else None
-            lanes[name] = (
+            lanes[name] = LiveWindow(
                 lane.name,
                 rows[:, sl["tau"]],
                 rows[:, sl["x"]],
                 rows[:, sl["x_hat"]],
                 rows[:, sl["f"]],
                 leash or 0.0,
+                rows[:, sl["xd"]],
+                rows[:, sl["flags"]][:, 0].astype(np.int64),
             )
         windup = 0.5 if self.robot == "panda" else 1.0  # [m] / [rad] far beyond any reach
-        return live_warnings(lanes, self.dt, windup)
+        return live_warnings(lanes, self.dt, windup, f"{self.info.position_unit}/s")
 
     def ramping(self) -> list[str]:
         """Names of the parameters being ramped in right now."""
@@ -544,4 +548,5 @@ def _apply_params(data: dict[str, Any], p: LiveParams) -> dict[str, Any]:
     data.setdefault("controller", {})["kind"] = p.inner_loop
     if p.teaching_mode and data.get("plant", {}).get("kind") == "panda":
         data.setdefault("safety", {})["max_speed"] = TEACHING_REFERENCE_SPEED
+        data["safety"]["speed_alarm"] = TEACHING_SPEED
     return data

@@ -57,6 +57,7 @@ from .safety import (
     FLAG_BAD_STATE,
     FLAG_BAD_TARGET,
     FLAG_FORCE_CAP,
+    FLAG_OVERSPEED,
     FLAG_SIM_WARNING,
     FLAG_SPEED_LIMIT,
     FLAG_WORKSPACE,
@@ -92,8 +93,8 @@ from .telemetry_layout import (
 # Indices into the float64 configuration vector handed to the kernel.
 C_DT, C_CAP, C_KLP, C_REST, C_CTRL, C_ALPHA, C_DERIV, C_KZ, C_LAM, C_KQ = range(10)
 C_DQ, C_RATE, C_MAXF, C_HAS_WS, C_HOLD_L, C_VMAX, C_DELAY_N, C_RHO, C_KAPPA = range(10, 19)
-C_MH, C_DRIFT = range(19, 21)
-C_RP0 = 21  # the rest policy's parameter block (rest_policy.RP_*), N_RP values
+C_MH, C_DRIFT, C_VALARM = range(19, 22)
+C_RP0 = 22  # the rest policy's parameter block (rest_policy.RP_*), N_RP values
 N_CFG = C_RP0 + N_RP
 # Indices into the per-lane integer state.
 I_WARN = 0  # MuJoCo warnings counted so far
@@ -466,6 +467,13 @@ def lane_kernel(
                 xr_dot[i] *= scale
                 z[i] = xd_task[i] - xr_dot[i]  # (27) with the bounded reference
             flags |= FLAG_SPEED_LIMIT
+    valarm = cfg[C_VALARM]  # the measured speed, monitored (SafetyParams.speed_alarm)
+    if valarm > 0.0:
+        v2 = 0.0
+        for i in range(nh):
+            v2 += xd_task[i] * xd_task[i]
+        if v2 > valarm * valarm:
+            flags |= FLAG_OVERSPEED
     f_ctrl = f_seen  # the force the inner loop compensates (the -f term of (28))
     if rest == R_ROBUST:  # the robust policy's inner loop sees the low-passed force and
         # ẍ_r, and its admittance the lightly filtered one (AssistParams.force_cutoff_hz).
@@ -631,6 +639,7 @@ class Lane:
         cfg[C_MAXF] = saf.max_sensor_force
         cfg[C_HOLD_L] = config.hold.length_scale
         cfg[C_VMAX] = saf.max_speed if saf.max_speed is not None else -1.0
+        cfg[C_VALARM] = saf.speed_alarm if saf.speed_alarm is not None else -1.0
         limb = config.limb
         n_delay = limb.delay_steps(self.dt)
         cfg[C_DELAY_N] = n_delay

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
+
+from .safety import FLAG_OVERSPEED
 
 if TYPE_CHECKING:  # a type only: RunResult.summary calls these (docs/design.md, "Layers")
     from .telemetry import LaneTelemetry
@@ -242,6 +244,7 @@ SAFETY_FLAG_NAMES = (
     "joint_limit",
     "velocity_limit",
     "speed_limit",
+    "overspeed",
     "sim_warning",
     "bad_state",
 )
@@ -269,36 +272,55 @@ def stability(m: dict[str, Any], ref: dict[str, Any] | None) -> dict[str, Any]:
     }
 
 
+class LiveWindow(NamedTuple):
+    """The last second of one lane, as :func:`live_warnings` reads it."""
+
+    name: str
+    tau: np.ndarray  # (T, nq) [N·m]
+    x: np.ndarray  # (T, nh) [m or rad]
+    x_hat: np.ndarray  # (T, nh) [m or rad]
+    f: np.ndarray  # (T, nh) [N or N·m]
+    leash: float  # [m or rad]; 0: none
+    xd: np.ndarray  # (T, nh) [m/s or rad/s]
+    flags: np.ndarray  # (T,) int safety.FLAG_* bits
+
+
 def live_warnings(
-    lanes: dict[str, tuple[str, np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]],
-    dt: float,
-    windup_distance: float,
+    lanes: dict[str, LiveWindow], dt: float, windup_distance: float, speed_unit: str = "m/s"
 ) -> list[str]:
-    """Warnings for a live view from the last second of each lane: ``lanes[slot] =
-    (name, tau (T, nq), x (T, nh), x_hat (T, nh), f (T, nh), leash)``, the fixed lane
-    first.
+    """Warnings for a live view from the last second of each lane (``lanes[slot]``, the
+    fixed lane first; ``speed_unit`` names the handle's):
 
     - **oscillates**: the torque total variation per second exceeds
       :data:`CHATTER_TV_RATIO` × the fixed lane's and 1 N·m/s (the chatter criterion of
       :func:`stability`);
     - **winds up**: its estimate x̂_Hd runs ahead of the handle, in the direction the
-      human pushes, by more than ``windup_distance: [m or rad]`` (or sits on its leash).
+      human pushes, by more than ``windup_distance: [m or rad]`` (or sits on its leash);
+    - **overspeed**: the arm moved faster than ``safety.speed_alarm`` (its flag): the
+      human pulled harder than the joint torques can resist.
     """
     out: list[str] = []
     tv: dict[str, float] = {}
-    for slot, (_n, tau, _x, _xh, _f, _l) in lanes.items():
-        span = max((tau.shape[0] - 1) * dt, dt)
-        tv[slot] = float(np.abs(np.diff(tau, axis=0)).sum() / span) if tau.shape[0] > 1 else 0.0
+    for slot, w in lanes.items():
+        span = max((w.tau.shape[0] - 1) * dt, dt)
+        tv[slot] = float(np.abs(np.diff(w.tau, axis=0)).sum() / span) if w.tau.shape[0] > 1 else 0.0
     ref = next(iter(tv.values()), 0.0)
-    for i, (slot, (name, _tau, x, x_hat, f, leash)) in enumerate(lanes.items()):
+    for i, (slot, w) in enumerate(lanes.items()):
         if i > 0 and tv[slot] > max(CHATTER_TV_RATIO * ref, 1.0):
             times = tv[slot] / max(ref, 1e-9)
-            out.append(f"{name} lane oscillates (torque varies {times:.0f}x the fixed lane's)")
-        ok = np.isfinite(x_hat).all(axis=1) & np.isfinite(f).all(axis=1)
+            out.append(f"{w.name} lane oscillates (torque varies {times:.0f}x the fixed lane's)")
+        ok = np.isfinite(w.x_hat).all(axis=1) & np.isfinite(w.f).all(axis=1)
         if ok.any():
-            ahead = x_hat[ok][-1] - x[ok][-1]
+            ahead = w.x_hat[ok][-1] - w.x[ok][-1]
             gap = float(np.linalg.norm(ahead))
-            limit = min(windup_distance, 0.999 * leash) if leash > 0 else windup_distance
-            if gap >= limit and float(ahead @ f[ok][-1]) > 0.0:
-                out.append(f"{name} lane's estimate winds up ({gap:.2g} ahead of the handle)")
+            limit = min(windup_distance, 0.999 * w.leash) if w.leash > 0 else windup_distance
+            if gap >= limit and float(ahead @ w.f[ok][-1]) > 0.0:
+                out.append(f"{w.name} lane's estimate winds up ({gap:.2g} ahead of the handle)")
+        over = (w.flags & FLAG_OVERSPEED) != 0
+        if over.any():
+            speed = float(np.nanmax(np.linalg.norm(w.xd[over], axis=1)))
+            out.append(
+                f"{w.name} arm moved at {speed:.2g} {speed_unit}, past the speed alarm: the human "
+                "pulls harder than its joint torques can resist"
+            )
     return out

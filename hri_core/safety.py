@@ -34,6 +34,7 @@ FLAG_SIM_WARNING = 1 << 10  # MuJoCo raised a warning this step
 FLAG_BAD_STATE = 1 << 11  # plant state non-finite
 FLAG_STALE_INPUT = 1 << 12  # handle input older than the timeout; human force faded
 FLAG_SPEED_LIMIT = 1 << 13  # the handle's reference speed was bounded
+FLAG_OVERSPEED = 1 << 14  # the handle's measured speed exceeded SafetyParams.speed_alarm
 
 FLAG_NAMES = {
     FLAG_SATURATED: "saturated",
@@ -50,6 +51,7 @@ FLAG_NAMES = {
     FLAG_BAD_STATE: "bad_state",
     FLAG_STALE_INPUT: "stale_input",
     FLAG_SPEED_LIMIT: "speed_limit",
+    FLAG_OVERSPEED: "overspeed",
 }
 FAULT_FLAGS = (
     FLAG_NONFINITE_TAU | FLAG_BAD_FORCE | FLAG_BAD_TARGET | FLAG_SIM_WARNING | FLAG_BAD_STATE
@@ -75,6 +77,10 @@ class SafetyParams:
     - ``max_speed``: bound on the norm of the handle's reference velocity ẋ_r [m/s or
       rad/s]: beyond it the robot stops yielding and the human feels it. ISO/TS 15066's
       reduced speed for collaborative operation is 0.25 m/s.
+    - ``speed_alarm``: a monitor, not a limit: a measured handle speed above this norm
+      [m/s or rad/s] raises ``FLAG_OVERSPEED``. Bounding the reference cannot bound the
+      arm's speed when the human pulls harder than the joint torque limits can resist
+      (docs/design.md, "Teaching mode"); the flag says so. At least ``max_speed``.
     """
 
     saturate: bool = True
@@ -87,6 +93,7 @@ class SafetyParams:
     workspace_max: tuple[float, ...] | None = None
     max_sensor_force: float = 1000.0
     max_speed: float | None = None
+    speed_alarm: float | None = None
 
     def __post_init__(self) -> None:
         for key, v in (
@@ -97,9 +104,20 @@ class SafetyParams:
             ("safety.velocity_damping", self.velocity_damping),
             ("safety.max_sensor_force", self.max_sensor_force),
             ("safety.max_speed", self.max_speed),
+            ("safety.speed_alarm", self.speed_alarm),
         ):
             if v is not None and (not math.isfinite(v) or v <= 0):
                 raise ConfigError(f"must be finite and > 0 (or absent), got {v!r}", key=key)
+        if (
+            self.speed_alarm is not None
+            and self.max_speed is not None
+            and self.speed_alarm < self.max_speed
+        ):
+            raise ConfigError(
+                f"must be >= safety.max_speed ({self.max_speed!r}): below it the alarm "
+                f"would sound while the bound holds, got {self.speed_alarm!r}",
+                key="safety.speed_alarm",
+            )
         lo, hi = self.workspace_min, self.workspace_max
         if (lo is None) != (hi is None):
             raise ConfigError("give both workspace_min and workspace_max", key="safety")

@@ -259,6 +259,7 @@ class SafetySection(_Strict):
     workspace_max: list[FiniteFloat] | None = None
     max_sensor_force: Positive = 1000.0
     max_speed: Positive | None = None  # [m/s] or [rad/s]
+    speed_alarm: Positive | None = None  # [m/s] or [rad/s] (SafetyParams)
 
 
 class HoldSection(_Strict):
@@ -661,6 +662,7 @@ class Scenario:
             workspace_max=tuple(sf.workspace_max) if sf.workspace_max else None,
             max_sensor_force=sf.max_sensor_force,
             max_speed=sf.max_speed,
+            speed_alarm=sf.speed_alarm,
         )
         hold = HoldParams(s.hold.M_d, s.hold.C_d, s.hold.G_d, s.hold.length_scale)
         a = s.assist

@@ -7,9 +7,11 @@ import numpy as np
 import pytest
 
 from app.session import LiveSession
+from hri_core.errors import ConfigError
 from hri_core.fuzz import fuzz_panda
+from hri_core.plants.panda import TAU_LIMIT, PandaPlant
 from hri_core.run import build_lanes
-from hri_core.safety import FLAG_BAD_FORCE, FLAG_BAD_TARGET
+from hri_core.safety import FLAG_BAD_FORCE, FLAG_BAD_TARGET, FLAG_OVERSPEED, SafetyParams
 from hri_core.scenario import load_scenario
 
 from .helpers import SCENARIOS
@@ -103,5 +105,45 @@ def test_handle_dragged_10_m_away_in_teaching_mode() -> None:
         print(name, "max |f|", f.max(), "N; max speed", v.max(), "m/s")
         assert f.max() <= 140.0 + 1e-9  # ISO/TS 15066 quasi-static hand limit
         assert v.max() <= 0.25  # teaching mode: ISO/TS 15066 reduced speed, measured
+        assert not np.any(t["flags"].astype(np.int64) & FLAG_OVERSPEED)  # the alarm is quiet
         assert int(t["sim_warnings"][-1]) == 0
         assert np.all(np.isfinite(t["tau"]))
+    assert not [w for w in s._warnings() if "speed alarm" in w]
+
+
+def test_a_stiff_human_overpowering_teaching_mode_raises_the_overspeed_alarm() -> None:
+    """A stiff human (G_H = 5000 N/m) jumps the handle 10 m away: the limb pulls with its
+    140 N cap at once. At the Panda's home pose the arm cannot resist that (joint 6 would
+    need more than its 12 N·m), so no controller can hold 0.25 m/s; the flag and the live
+    warning must say so, on exactly the steps the measured speed exceeds the alarm."""
+    plant = PandaPlant()
+    plant.reset()
+    J = plant.kinematics()[2][:3]
+    tau = J.T @ np.array([140.0, 0.0, 0.0])  # [N·m] to hold a 140 N pull along x
+    print("torque to hold 140 N along x / limit:", np.abs(tau) / np.asarray(TAU_LIMIT))
+    assert np.max(np.abs(tau) / np.asarray(TAU_LIMIT)) > 1.0
+    s = LiveSession("panda")
+    s.update_params({"teaching_mode": True, "G_H": 5000.0, "C_H": 200.0})
+    for _ in range(100):
+        s.tick()
+    s.set_handle(s.home + np.array([10.0, 0.0, 0.0]) * 0.999, source="api")
+    warned = set()
+    for k in range(1000):
+        s.tick()
+        if k % 100 == 0:
+            warned |= {w.split(" arm moved")[0] for w in s._warnings() if "speed alarm" in w}
+    tel = s.telemetry(1.1)
+    for name, t in tel.items():
+        v = np.linalg.norm(t["xd"], axis=1)
+        over = (t["flags"].astype(np.int64) & FLAG_OVERSPEED) != 0
+        print(name, "max speed", v.max(), "m/s; overspeed steps", int(over.sum()))
+        assert v.max() > 0.25
+        np.testing.assert_array_equal(over, v > 0.25)
+        assert np.all(np.isfinite(t["tau"]))
+    assert warned == {lane.name for lane in s.lanes.values()}
+
+
+def test_the_speed_alarm_may_not_sound_below_the_speed_bound() -> None:
+    with pytest.raises(ConfigError, match=r"safety\.speed_alarm"):
+        SafetyParams(max_speed=0.25, speed_alarm=0.2)
+    assert SafetyParams(max_speed=0.225, speed_alarm=0.25).speed_alarm == 0.25
