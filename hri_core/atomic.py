@@ -20,6 +20,19 @@ from typing import IO, Any
 TMP_SUFFIX = ".partial"
 
 
+def _read_umask() -> int:
+    """The process's umask (read once, at import, while nothing else runs)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
+# A published file gets the mode open() would give it (0o666 less the umask), not the
+# 0o600 of mkstemp's temporary: a study's tables on a shared cluster folder, or the
+# recordings a server hands out, must stay readable by the group as any other file is.
+FILE_MODE = 0o666 & ~_read_umask()
+
+
 def _fsync_dir(folder: Path) -> None:
     """Make a rename durable (POSIX: the directory entry must reach the disk too)."""
     try:
@@ -45,6 +58,7 @@ def atomic_open(path: str | Path, mode: str = "w", **kwargs: Any) -> Iterator[IO
     final.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(prefix=f".{final.name}.", suffix=TMP_SUFFIX, dir=final.parent)
     tmp = Path(tmp_name)
+    os.fchmod(fd, FILE_MODE)
     if mode == "w":
         kwargs.setdefault("encoding", "utf-8")
     try:
@@ -86,6 +100,7 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
         yield tmp
         with open(tmp, "rb+") as fh:
             os.fsync(fh.fileno())
+        os.chmod(tmp, FILE_MODE)  # whatever mode the writer left
         os.replace(tmp, final)
     except BaseException:
         with contextlib.suppress(OSError):

@@ -111,3 +111,22 @@ def test_killed_writer_leaves_whole_files_or_none(tmp_path: Path) -> None:
         _complete(out, rows)
     assert interrupted >= 1, "no kill landed during a write"
     assert (out / "telemetry.csv").exists() and (out / "summary.json").exists()
+
+
+def test_published_files_get_the_mode_open_would_give(tmp_path: Path) -> None:
+    """Not mkstemp's 0o600: a study's tables in a shared folder stay readable by the
+    group, as a file written with open() is (0o666 less the umask)."""
+    from hri_core.atomic import atomic_open, atomic_path, atomic_write_text
+
+    mask = os.umask(0o022)
+    os.umask(mask)
+    expect = 0o666 & ~mask
+    atomic_write_text(tmp_path / "a.json", "{}")
+    with atomic_open(tmp_path / "b.bin", "wb") as fh:
+        fh.write(b"x")
+    with atomic_path(tmp_path / "c.parquet") as p:
+        p.write_bytes(b"y")
+        p.chmod(0o600)  # a writer that leaves a private mode behind
+    for name in ("a.json", "b.bin", "c.parquet"):
+        mode = (tmp_path / name).stat().st_mode & 0o777
+        assert mode == expect, f"{name}: {oct(mode)} != {oct(expect)}"
