@@ -57,6 +57,9 @@ INTENT_OMEGA = 8.0
 # packets; a browser drag sends ~30-60 updates/s.
 HANDLE_TIMEOUT_S = 0.5
 FADE_S = 0.3
+# [s] an overspeed warning stays on screen this long after the arm's last overspeed step:
+# it is over in well under a second (docs/design.md, "Teaching mode"), too short to read
+OVERSPEED_SHOWN_S = 10.0
 HOLD_RELEASE_S = 2.0  # [s] a holder silent this long has gone (disconnect): lock released
 
 
@@ -491,12 +494,14 @@ class LiveSession(TelemetryReader):
             return out
 
     def _warnings(self) -> list[str]:
-        """Oscillation, windup and overspeed warnings over the last second
-        (metrics.live_warnings)."""
+        """Oscillation and windup warnings over the last second, overspeed over the last
+        :data:`OVERSPEED_SHOWN_S` (metrics.live_warnings)."""
         n = min(self.tick_count, round(1.0 / self.dt), self.capacity)
         if n < 2:
             return []
-        idx = (np.arange(self.tick_count - n, self.tick_count)) % self.capacity
+        n_alarm = min(self.tick_count, round(OVERSPEED_SHOWN_S / self.dt), self.capacity)
+        idx = np.arange(self.tick_count - n, self.tick_count) % self.capacity
+        idx_alarm = np.arange(self.tick_count - n_alarm, self.tick_count) % self.capacity
         lanes = {}
         for name, lane in self.lanes.items():
             sl = lane.layout.slices()
@@ -509,8 +514,8 @@ class LiveSession(TelemetryReader):
                 rows[:, sl["x_hat"]],
                 rows[:, sl["f"]],
                 leash or 0.0,
-                rows[:, sl["xd"]],
-                rows[:, sl["flags"]][:, 0].astype(np.int64),
+                lane.rows[idx_alarm, sl["xd"]],
+                lane.rows[idx_alarm, sl["flags"]][:, 0].astype(np.int64),
             )
         windup = 0.5 if self.robot == "panda" else 1.0  # [m] / [rad] far beyond any reach
         return live_warnings(lanes, self.dt, windup, f"{self.info.position_unit}/s")

@@ -273,7 +273,9 @@ def stability(m: dict[str, Any], ref: dict[str, Any] | None) -> dict[str, Any]:
 
 
 class LiveWindow(NamedTuple):
-    """The last second of one lane, as :func:`live_warnings` reads it."""
+    """The recent telemetry of one lane, as :func:`live_warnings` reads it: the last
+    second of ``tau``, ``x``, ``x_hat`` and ``f``; ``xd`` and ``flags`` over as long as
+    an overspeed warning should stay shown (any length)."""
 
     name: str
     tau: np.ndarray  # (T, nq) [N·m]
@@ -296,8 +298,9 @@ def live_warnings(
       :func:`stability`);
     - **winds up**: its estimate x̂_Hd runs ahead of the handle, in the direction the
       human pushes, by more than ``windup_distance: [m or rad]`` (or sits on its leash);
-    - **overspeed**: the arm moved faster than ``safety.speed_alarm`` (its flag): the
-      human pulled harder than the joint torques can resist.
+    - **overspeed**: the arm moved faster than ``safety.speed_alarm`` (its flag) within
+      the window of ``xd`` and ``flags``: the human pulled harder than the joint torques
+      can resist.
     """
     out: list[str] = []
     tv: dict[str, float] = {}

@@ -7,6 +7,12 @@ reports in the telemetry flags when it acted.
 Order: joint position/velocity limit shaping → non-finite guard → saturation → rate limit
 (last, so the rate bound always holds; both ends of a rate-limited step are within the
 saturation limits, so saturation holds too).
+
+Saturation scales the whole torque vector until every joint is within its limit, so the
+torque keeps its direction. Clipping joint by joint turns it instead: when a human pulls
+harder than one joint can resist, the other joints go on resisting in full, the arm folds
+about the weak one, and it can end pinned in a pose it does not leave (docs/design.md,
+"Teaching mode").
 """
 
 from __future__ import annotations
@@ -67,7 +73,7 @@ class SafetyParams:
     """Switchable safety measures. ``None`` switches a measure off.
 
     - ``tau_rate_limit: [N·m/s]`` (Franka: 1000, i.e. 1 N·m per 1 ms step);
-    - ``saturate``: clip to the plant's torque limits;
+    - ``saturate``: scale the torque into the plant's torque limits, direction kept;
     - ``joint_margin: [rad]``: within this distance of a joint limit a spring
       ``joint_stiffness: [N·m/rad]`` pushes back;
     - ``velocity_fraction: [-]``: above this fraction of the joint speed limit a damper
@@ -166,6 +172,8 @@ def safety_step(
     for i in range(nq):
         if not math.isfinite(tau_cmd[i]):
             finite = False
+    shaped = np.empty(nq)
+    sat = 0.0
     for i in range(nq):
         tau = tau_cmd[i] if finite else tau_prev[i]
         if margin > 0.0:
@@ -188,12 +196,13 @@ def safety_step(
         if not math.isfinite(tau):  # shaping on a non-finite state
             tau = tau_prev[i]
             finite = False
-        if tau > tau_limit[i]:
-            tau = tau_limit[i]
-            flags |= 1
-        elif tau < -tau_limit[i]:
-            tau = -tau_limit[i]
-            flags |= 1
+        shaped[i] = tau
+        sat = max(sat, abs(tau) / tau_limit[i])
+    scale = 1.0 / sat if sat > 1.0 else 1.0
+    if sat > 1.0:
+        flags |= 1
+    for i in range(nq):
+        tau = min(max(shaped[i] * scale, -tau_limit[i]), tau_limit[i])  # rounding guard
         d = tau - tau_prev[i]
         if d > rate_step:
             tau = tau_prev[i] + rate_step

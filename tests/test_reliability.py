@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from app.session import LiveSession
+from app.session import OVERSPEED_SHOWN_S, LiveSession
 from hri_core.errors import ConfigError
 from hri_core.fuzz import fuzz_panda
 from hri_core.plants.panda import TAU_LIMIT, PandaPlant
@@ -108,14 +108,15 @@ def test_handle_dragged_10_m_away_in_teaching_mode() -> None:
         assert not np.any(t["flags"].astype(np.int64) & FLAG_OVERSPEED)  # the alarm is quiet
         assert int(t["sim_warnings"][-1]) == 0
         assert np.all(np.isfinite(t["tau"]))
-    assert not [w for w in s._warnings() if "speed alarm" in w]
+    assert not [w for w in s.latest()["warnings"] if "speed alarm" in w]
 
 
 def test_a_stiff_human_overpowering_teaching_mode_raises_the_overspeed_alarm() -> None:
     """A stiff human (G_H = 5000 N/m) jumps the handle 10 m away: the limb pulls with its
     140 N cap at once. At the Panda's home pose the arm cannot resist that (joint 6 would
     need more than its 12 N·m), so no controller can hold 0.25 m/s; the flag and the live
-    warning must say so, on exactly the steps the measured speed exceeds the alarm."""
+    warning must say so, on exactly the steps the measured speed exceeds the alarm, and the
+    warning must stay up long enough to be read (OVERSPEED_SHOWN_S), then go."""
     plant = PandaPlant()
     plant.reset()
     J = plant.kinematics()[2][:3]
@@ -124,15 +125,17 @@ def test_a_stiff_human_overpowering_teaching_mode_raises_the_overspeed_alarm() -
     assert np.max(np.abs(tau) / np.asarray(TAU_LIMIT)) > 1.0
     s = LiveSession("panda")
     s.update_params({"teaching_mode": True, "G_H": 5000.0, "C_H": 200.0})
-    for _ in range(100):
+    for _ in range(700):  # the stiffness ramps in over 0.5 s
         s.tick()
     s.set_handle(s.home + np.array([10.0, 0.0, 0.0]) * 0.999, source="api")
     warned = set()
-    for k in range(1000):
+    for k in range(2000):
         s.tick()
         if k % 100 == 0:
-            warned |= {w.split(" arm moved")[0] for w in s._warnings() if "speed alarm" in w}
-    tel = s.telemetry(1.1)
+            warned |= {
+                w.split(" arm moved")[0] for w in s.latest()["warnings"] if "speed alarm" in w
+            }
+    tel = s.telemetry(2.1)
     for name, t in tel.items():
         v = np.linalg.norm(t["xd"], axis=1)
         over = (t["flags"].astype(np.int64) & FLAG_OVERSPEED) != 0
@@ -140,7 +143,47 @@ def test_a_stiff_human_overpowering_teaching_mode_raises_the_overspeed_alarm() -
         assert v.max() > 0.25
         np.testing.assert_array_equal(over, v > 0.25)
         assert np.all(np.isfinite(t["tau"]))
+        last_over = float(t["t"][over][-1])
+        assert float(t["t"][-1]) - last_over > 1.0  # the drag is over: pinned, still
     assert warned == {lane.name for lane in s.lanes.values()}
+
+    def shown() -> int:
+        return sum("speed alarm" in w for w in s.latest()["warnings"])
+
+    dt = s.dt
+    for _ in range(round((OVERSPEED_SHOWN_S - 2.0) / dt)):
+        s.tick()
+    assert shown() == 2  # still on screen, seconds after the arm came to rest
+    for _ in range(round(2.5 / dt)):
+        s.tick()
+    assert shown() == 0
+
+
+@pytest.mark.parametrize("teaching", [False, True])
+def test_an_arm_overpowered_by_a_stiff_human_comes_back(teaching: bool) -> None:
+    """The GUI's stiffest human (G_H = 5000 N/m) and the handle moved 0.35 m at once: the
+    limb pulls with its 140 N cap, more than the wrist joints can resist. When the handle
+    comes back the arm must follow it home. (With the torque clipped joint by joint it
+    folded about the wrist and stayed pinned 0.26 m (free) or 0.58 m (teaching mode)
+    from home, the human pulling with 140 N.)"""
+    s = LiveSession("panda")
+    s.update_params({"teaching_mode": teaching, "G_H": 5000.0, "C_H": 200.0})
+    for _ in range(700):
+        s.tick()
+    s.set_handle(s.home + np.array([0.35, 0.0, 0.0]), source="api")
+    for _ in range(3000):
+        s.tick()
+    s.set_handle(s.home.copy(), source="api")
+    for _ in range(4000):
+        s.tick()
+    for name, t in s.telemetry(7.0).items():
+        f = np.linalg.norm(t["f"], axis=1)
+        gap = float(np.linalg.norm(t["x"][-1] - s.home))
+        print(name, "teaching" if teaching else "free", "peak force", f.max(), "N; end", gap, "m")
+        assert f.max() > 57.0  # the pull did exceed what the arm can resist along x
+        assert gap < 0.005
+        assert f[-1] < 1.0
+        assert np.all(np.isfinite(t["tau"]))
 
 
 def test_the_speed_alarm_may_not_sound_below_the_speed_bound() -> None:

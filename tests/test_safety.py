@@ -100,20 +100,41 @@ def test_saturation_and_rate_limit_flags() -> None:
     cmd = np.array([100.0, -100.0, 0.5, 0.0, 13.0, -0.2, 0.0])
     flags = safety_step(cmd, zero, zero, TAU_LIMIT, Q_MIN, Q_MAX, QD_MAX, np.inf, S, prev)
     assert flags == FLAG_SATURATED
-    np.testing.assert_array_equal(prev, [87.0, -87.0, 0.5, 0.0, 12.0, -0.2, 0.0])
+    sat = cmd * 87.0 / 100.0  # scaled as a whole: joints 1 and 2 at their 87 N·m
+    np.testing.assert_allclose(prev, sat, rtol=1e-15)
+    assert np.all(np.abs(prev) <= TAU_LIMIT)
     prev = zero.copy()
     flags = safety_step(cmd, zero, zero, TAU_LIMIT, Q_MIN, Q_MAX, QD_MAX, 1.0, S, prev)
     assert flags == FLAG_SATURATED | FLAG_RATE_LIMITED
-    np.testing.assert_array_equal(prev, [1.0, -1.0, 0.5, 0.0, 1.0, -0.2, 0.0])
+    np.testing.assert_allclose(prev, np.clip(sat, -1.0, 1.0), rtol=1e-15)
     # a rate-limited ramp reaches the command after enough steps, never overshooting
     for _ in range(200):
         safety_step(cmd, zero, zero, TAU_LIMIT, Q_MIN, Q_MAX, QD_MAX, 1.0, S, prev)
-    np.testing.assert_array_equal(prev, [87.0, -87.0, 0.5, 0.0, 12.0, -0.2, 0.0])
+    np.testing.assert_allclose(prev, sat, rtol=1e-15)
     # within every limit: passes unchanged, no flag
     prev = zero.copy()
     small = np.full(NQ, 0.3)
     assert safety_step(small, zero, zero, TAU_LIMIT, Q_MIN, Q_MAX, QD_MAX, 1.0, S, prev) == 0
     np.testing.assert_array_equal(prev, small)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(st.floats(-1e4, 1e4, allow_nan=False, allow_subnormal=False), min_size=NQ, max_size=NQ)
+)
+def test_saturation_keeps_the_torque_direction(cmd_list: list[float]) -> None:
+    """Saturated or not, the applied torque is the command times one factor in (0, 1],
+    the largest that keeps every joint within its limit (closed form)."""
+    S = SafetyParams(joint_margin=None, velocity_fraction=None).scalars()
+    cmd = np.array(cmd_list)
+    prev = np.zeros(NQ)
+    zero = np.zeros(NQ)
+    flags = safety_step(cmd, zero, zero, TAU_LIMIT, Q_MIN, Q_MAX, QD_MAX, np.inf, S, prev)
+    ratio = float(np.max(np.abs(cmd) / TAU_LIMIT))
+    expect = cmd / ratio if ratio > 1.0 else cmd
+    np.testing.assert_allclose(prev, expect, rtol=1e-12, atol=1e-12)
+    assert np.all(np.abs(prev) <= TAU_LIMIT)
+    assert bool(flags & FLAG_SATURATED) == (ratio > 1.0)
 
 
 def _shaped(q: float, qd: float, **kw) -> tuple[float, int]:

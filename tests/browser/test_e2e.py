@@ -14,6 +14,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from playwright.sync_api import TimeoutError as PlaywrightTimeout
 
 from ..helpers import http_get, http_send
 from .pages import VIEW_TIMEOUT_MS, wait_for_view
@@ -155,3 +156,41 @@ def test_dragging_the_gizmo_moves_the_handle(server, new_page, artifacts) -> Non
     assert state["handle_source"] == "browser"
     assert np.linalg.norm(h1 - h0) > 0.02  # [m]
     page.close()
+
+
+def test_teaching_mode_warns_when_a_stiff_human_overpowers_the_arm(
+    server, new_page, artifacts
+) -> None:  # type: ignore[no-untyped-def]
+    """Teaching mode with the GUI's stiffest human: a handle 0.35 m ahead makes the limb
+    pull with its 140 N cap, more than the Panda's wrist joints can resist (57 N along x
+    at home, docs/design.md "Teaching mode"). The arms are dragged past 0.25 m/s, and the
+    3D view must say so in red, long enough to be read."""
+    before = http_get(server.api + "/api/params")
+    page = _open(new_page, server.view)
+    try:
+        http_send(server.api + "/api/params", "PUT", {"teaching_mode": True})
+        http_send(server.api + "/api/params", "PUT", {"G_H": 5000.0, "C_H": 200.0})
+        time.sleep(1.5)  # the stiffness ramps in over 0.5 s
+        home = np.array(http_get(server.api + "/api/state")["home"])
+        alarm = page.get_by_text("past the speed alarm", exact=False).filter(visible=True)
+        deadline = time.monotonic() + 90
+        far = True
+        while True:  # drag away and back until the view shows it (a slow machine's view
+            # may take longer to update than one drag's warning is shown)
+            target = home + (np.array([0.35, 0.0, 0.0]) if far else 0.0)
+            http_send(server.api + "/api/handle", "PUT", {"x_Hd": target.tolist()})
+            far = not far
+            try:
+                alarm.first.wait_for(timeout=5000)
+                break
+            except PlaywrightTimeout:
+                if time.monotonic() > deadline:
+                    raise
+        state = http_get(server.api + "/api/state")
+        assert any("past the speed alarm" in w for w in state["warnings"]), state["warnings"]
+        page.screenshot(path=str(artifacts / "e2e_overspeed.png"), timeout=VIEW_TIMEOUT_MS)
+    finally:
+        restore = {k: before["params"][k] for k in ("teaching_mode", "G_H", "C_H")}
+        http_send(server.api + "/api/params", "PUT", restore)
+        http_send(server.api + "/api/reset", "POST")
+        page.close()
