@@ -77,7 +77,7 @@ FRAME_BOX = {
 }
 DEFAULT_ASPECT = 578 / 768  # the 3D canvas between the side panels at 1366×768
 FRAME_SETTLE_S = 4.0  # [s] after connecting, the view is framed again on every report
-MAX_AUTO_REFRAMES = 6  # per client (resizes included)
+MAX_AUTO_REFRAMES = 6  # per client, while settling (a resize under our view: always)
 # one lane's drawing state: q, x, x_Hd, x̂_Hd (None in the fixed lane), f
 _LaneState = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]
 
@@ -538,7 +538,11 @@ class DemoView:
         moved = not np.allclose(np.asarray(cam.position, dtype=float), pos0, atol=1e-3)
         reshaped = abs(aspect - aspect0) > 0.03 * aspect0
         settling = time.monotonic() - since < FRAME_SETTLE_S
-        if (reshaped and not moved) or (settling and (reshaped or moved)):
+        if reshaped and not moved:  # the view is still ours: always, however often the
+            # canvas changes (a slow browser docks its panels one by one, for up to a
+            # minute after connecting; a budget spent on those left the view mis-framed)
+            self.reset_view(cam.client)
+        elif settling and (reshaped or moved):
             n = self._reframes.get(cid, 0)
             if n < MAX_AUTO_REFRAMES:  # bounded: a client that keeps moving is the user
                 self._reframes[cid] = n + 1

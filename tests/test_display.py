@@ -90,3 +90,49 @@ def test_autoplay_started_elsewhere_updates_dropdown_and_message(demo) -> None: 
     _tick(session, 0.05)
     view.update_panels()
     assert "ended" in c.msg_md.content and "playing" not in c.msg_md.content
+
+
+class _FakeCamera:
+    """What DemoView reads and writes of a viser client's camera."""
+
+    def __init__(self, client: object, aspect: float) -> None:
+        self.client = client
+        self.aspect = aspect
+        self.fov = 1.309  # [rad] 75°
+        self.position = (9.0, 9.0, 9.0)
+        self.look_at = (0.0, 0.0, 0.0)
+        self.up_direction = (0.0, 0.0, 1.0)
+
+    def on_update(self, _cb: object) -> None:
+        pass
+
+
+class _FakeClient:
+    def __init__(self, cid: int, aspect: float) -> None:
+        self.client_id = cid
+        self.camera = _FakeCamera(self, aspect)
+
+
+def test_a_canvas_reshaped_under_an_unmoved_view_is_always_framed_again(demo) -> None:  # type: ignore[no-untyped-def]
+    """A slow browser docks its panels one by one, long after it connected: each new
+    canvas shape reframes the view while the user has not moved it, however many there
+    were; once the user moves the camera, a reshape leaves their view alone."""
+    from app.scene import FRAME_SETTLE_S, MAX_AUTO_REFRAMES, camera_for
+
+    view, _session = demo
+    client = _FakeClient(990_001, 0.9)  # narrow canvases: the framing depends on the width
+    cam = client.camera
+    view.reset_view(client)
+    aspect0, pos0, since = view._framed[client.client_id]
+    view._framed[client.client_id] = (aspect0, pos0, since - 10 * FRAME_SETTLE_S)  # settled
+    for k in range(MAX_AUTO_REFRAMES + 3):
+        before = cam.position
+        cam.aspect = 0.9 * 0.93 ** (k + 1)
+        view._camera_moved(cam)
+        want, _ = camera_for("panda", cam.fov, cam.aspect)
+        assert cam.position == pytest.approx(tuple(want)), k
+        assert cam.position != pytest.approx(before), k  # a new framing, not the old one
+    cam.position = (3.0, -2.0, 1.5)  # the user moved it
+    cam.aspect = 0.8
+    view._camera_moved(cam)
+    assert cam.position == (3.0, -2.0, 1.5)
