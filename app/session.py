@@ -28,7 +28,7 @@ from hri_core.lane import Lane
 from hri_core.metrics import LiveWindow, live_warnings
 from hri_core.plants.base import PlantInfo
 from hri_core.run import axis_names
-from hri_core.safety import FLAG_STALE_INPUT, flag_names
+from hri_core.safety import FLAG_OVERSPEED, FLAG_STALE_INPUT, flag_names
 from hri_core.scenario import SCENARIO_DIR, Scenario, load_scenario, load_scenario_data
 
 from .live_params import (
@@ -173,6 +173,8 @@ class LiveSession(TelemetryReader):
         self.x_Hd_dot = np.zeros_like(self.home)
         self.t = 0.0
         self.tick_count = 0
+        # slot: (tick of its last overspeed step, peak handle speed of that event [m/s])
+        self._overspeed: dict[str, tuple[int, float]] = {}
         self._ramp: dict[str, tuple[float, float, float]] = {}  # name: (from, to, rate/s)
         self.autoplay = None
 
@@ -278,6 +280,7 @@ class LiveSession(TelemetryReader):
             self.x_Hd_dot[:] = 0.0
             self.t = 0.0
             self.tick_count = 0
+            self._overspeed = {}
             self.autoplay = None
             self.resets += 1
 
@@ -425,14 +428,29 @@ class LiveSession(TelemetryReader):
             self.presence = (
                 max(0.0, self.presence - rate) if self.stale else min(1.0, self.presence + rate)
             )
-            for lane in self.lanes.values():
+            for slot, lane in self.lanes.items():
                 lane.step(self.t, x_Hd, k, presence=self.presence)
+                flags = int(lane.rows[k, -2])
                 if self.stale:
-                    lane.rows[k, -2] = float(int(lane.rows[k, -2]) | FLAG_STALE_INPUT)
+                    lane.rows[k, -2] = float(flags | FLAG_STALE_INPUT)
+                if flags & FLAG_OVERSPEED:
+                    self._note_overspeed(slot, lane, k)
             if self.recording is not None:
                 self.recording.journal.append((self.t, *map(float, x_Hd)))
             self.tick_count += 1
             self.t += self.dt
+
+    def _note_overspeed(self, slot: str, lane: Lane, k: int) -> None:
+        """Remember an overspeed step of ``slot`` (row ``k``) for the warning, which
+        stays shown :data:`OVERSPEED_SHOWN_S` after the event's last step."""
+        speed = float(np.linalg.norm(lane.rows[k, lane.layout.slices()["xd"]]))
+        last = self._overspeed.get(slot)
+        recent = last is not None and self.tick_count - last[0] <= self._shown_ticks()
+        peak = max(speed, last[1]) if recent and last is not None else speed
+        self._overspeed[slot] = (self.tick_count, peak)
+
+    def _shown_ticks(self) -> int:
+        return round(OVERSPEED_SHOWN_S / self.dt)
 
     def _advance_ramps(self) -> None:
         done = []
@@ -494,14 +512,12 @@ class LiveSession(TelemetryReader):
             return out
 
     def _warnings(self) -> list[str]:
-        """Oscillation and windup warnings over the last second, overspeed over the last
-        :data:`OVERSPEED_SHOWN_S` (metrics.live_warnings)."""
+        """Oscillation and windup warnings over the last second, overspeed events of the
+        last :data:`OVERSPEED_SHOWN_S` (metrics.live_warnings)."""
         n = min(self.tick_count, round(1.0 / self.dt), self.capacity)
         if n < 2:
             return []
-        n_alarm = min(self.tick_count, round(OVERSPEED_SHOWN_S / self.dt), self.capacity)
         idx = np.arange(self.tick_count - n, self.tick_count) % self.capacity
-        idx_alarm = np.arange(self.tick_count - n_alarm, self.tick_count) % self.capacity
         lanes = {}
         for name, lane in self.lanes.items():
             sl = lane.layout.slices()
@@ -514,11 +530,16 @@ class LiveSession(TelemetryReader):
                 rows[:, sl["x_hat"]],
                 rows[:, sl["f"]],
                 leash or 0.0,
-                lane.rows[idx_alarm, sl["xd"]],
-                lane.rows[idx_alarm, sl["flags"]][:, 0].astype(np.int64),
             )
+        shown = self._shown_ticks()
+        overspeed = {
+            slot: peak
+            for slot, (tick, peak) in self._overspeed.items()
+            if self.tick_count - tick <= shown
+        }
         windup = 0.5 if self.robot == "panda" else 1.0  # [m] / [rad] far beyond any reach
-        return live_warnings(lanes, self.dt, windup, f"{self.info.position_unit}/s")
+        unit = f"{self.info.position_unit}/s"
+        return live_warnings(lanes, self.dt, windup, overspeed, unit)
 
     def ramping(self) -> list[str]:
         """Names of the parameters being ramped in right now."""

@@ -6,8 +6,6 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
-from .safety import FLAG_OVERSPEED
-
 if TYPE_CHECKING:  # a type only: RunResult.summary calls these (docs/design.md, "Layers")
     from .telemetry import LaneTelemetry
 
@@ -273,9 +271,7 @@ def stability(m: dict[str, Any], ref: dict[str, Any] | None) -> dict[str, Any]:
 
 
 class LiveWindow(NamedTuple):
-    """The recent telemetry of one lane, as :func:`live_warnings` reads it: the last
-    second of ``tau``, ``x``, ``x_hat`` and ``f``; ``xd`` and ``flags`` over as long as
-    an overspeed warning should stay shown (any length)."""
+    """The last second of one lane, as :func:`live_warnings` reads it."""
 
     name: str
     tau: np.ndarray  # (T, nq) [N·m]
@@ -283,24 +279,26 @@ class LiveWindow(NamedTuple):
     x_hat: np.ndarray  # (T, nh) [m or rad]
     f: np.ndarray  # (T, nh) [N or N·m]
     leash: float  # [m or rad]; 0: none
-    xd: np.ndarray  # (T, nh) [m/s or rad/s]
-    flags: np.ndarray  # (T,) int safety.FLAG_* bits
 
 
 def live_warnings(
-    lanes: dict[str, LiveWindow], dt: float, windup_distance: float, speed_unit: str = "m/s"
+    lanes: dict[str, LiveWindow],
+    dt: float,
+    windup_distance: float,
+    overspeed: dict[str, float] | None = None,
+    speed_unit: str = "m/s",
 ) -> list[str]:
     """Warnings for a live view from the last second of each lane (``lanes[slot]``, the
-    fixed lane first; ``speed_unit`` names the handle's):
+    fixed lane first):
 
     - **oscillates**: the torque total variation per second exceeds
       :data:`CHATTER_TV_RATIO` × the fixed lane's and 1 N·m/s (the chatter criterion of
       :func:`stability`);
     - **winds up**: its estimate x̂_Hd runs ahead of the handle, in the direction the
       human pushes, by more than ``windup_distance: [m or rad]`` (or sits on its leash);
-    - **overspeed**: the arm moved faster than ``safety.speed_alarm`` (its flag) within
-      the window of ``xd`` and ``flags``: the human pulled harder than the joint torques
-      can resist.
+    - **overspeed**: ``overspeed[slot]`` is the peak handle speed [``speed_unit``] of a
+      recent run of steps flagged ``overspeed`` (past ``safety.speed_alarm``): the
+      human pulled harder than the joint torques can resist.
     """
     out: list[str] = []
     tv: dict[str, float] = {}
@@ -319,11 +317,9 @@ def live_warnings(
             limit = min(windup_distance, 0.999 * w.leash) if w.leash > 0 else windup_distance
             if gap >= limit and float(ahead @ w.f[ok][-1]) > 0.0:
                 out.append(f"{w.name} lane's estimate winds up ({gap:.2g} ahead of the handle)")
-        over = (w.flags & FLAG_OVERSPEED) != 0
-        if over.any():
-            speed = float(np.nanmax(np.linalg.norm(w.xd[over], axis=1)))
+        if overspeed and slot in overspeed:
             out.append(
-                f"{w.name} arm moved at {speed:.2g} {speed_unit}, past the speed alarm: the human "
-                "pulls harder than its joint torques can resist"
+                f"{w.name} arm moved at {overspeed[slot]:.2g} {speed_unit}, past the speed "
+                "alarm: the human pulls harder than its joint torques can resist"
             )
     return out
