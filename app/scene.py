@@ -77,6 +77,7 @@ FRAME_BOX = {
 }
 DEFAULT_ASPECT = 578 / 768  # the 3D canvas between the side panels at 1366×768
 FRAME_SETTLE_S = 4.0  # [s] after connecting, the view is framed again on every report
+OURS_KEPT = 8  # camera positions remembered per client (our recent framings)
 MAX_AUTO_REFRAMES = 6  # per client, while settling (a resize under our view: always)
 # one lane's drawing state: q, x, x_Hd, x̂_Hd (None in the fixed lane), f
 _LaneState = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]
@@ -438,6 +439,9 @@ class DemoView:
         # client id: (aspect, camera position) of our last framing, first framing time
         self._framed: dict[int, tuple[float, np.ndarray, float]] = {}
         self._reframes: dict[int, int] = {}  # automatic reframes so far, per client
+        # the camera positions we set lately, per client: a report that still carries one
+        # of them (sent before our last framing reached the browser) is not the user's
+        self._ours: dict[int, list[np.ndarray]] = {}
         server.on_client_disconnect(self._client_left)
         server.scene.set_up_direction("+z")
         server.scene.add_grid(
@@ -517,8 +521,12 @@ class DemoView:
                 cam.position = tuple(pos)  # (viser shifts look_at with the position)
                 cam.look_at = tuple(look)
             known = self._framed.get(c.client_id)
+            ours = self._ours.setdefault(c.client_id, [])
             if known is None:
                 cam.on_update(self._camera_moved)
+                ours.append(np.asarray(self.server.initial_camera.position, dtype=float))
+            ours.append(np.asarray(pos, dtype=float))
+            del ours[:-OURS_KEPT]
             since = known[2] if known is not None else time.monotonic()
             self._framed[c.client_id] = (aspect, np.asarray(cam.position, dtype=float), since)
 
@@ -535,7 +543,9 @@ class DemoView:
             aspect = float(cam.aspect)
         except (TypeError, ValueError):
             return
-        moved = not np.allclose(np.asarray(cam.position, dtype=float), pos0, atol=1e-3)
+        seen = np.asarray(cam.position, dtype=float)
+        ours = [pos0, *self._ours.get(cid, [])]
+        moved = not any(np.allclose(seen, p, atol=1e-3) for p in ours)
         reshaped = abs(aspect - aspect0) > 0.03 * aspect0
         settling = time.monotonic() - since < FRAME_SETTLE_S
         if reshaped and not moved:  # the view is still ours: always, however often the
@@ -701,6 +711,7 @@ class DemoView:
 
     def _client_left(self, client: Any) -> None:
         self._framed.pop(client.client_id, None)
+        self._ours.pop(client.client_id, None)
         self._reframes.pop(client.client_id, None)
         drag = self._drag
         if drag is not None and drag[1] == client.client_id:

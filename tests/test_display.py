@@ -132,6 +132,14 @@ def test_a_canvas_reshaped_under_an_unmoved_view_is_always_framed_again(demo) ->
         want, _ = camera_for("panda", cam.fov, cam.aspect)
         assert cam.position == pytest.approx(tuple(want)), k
         assert cam.position != pytest.approx(before), k  # a new framing, not the old one
+    # a report sent before our last framing reached the browser: an older position of
+    # ours and the new shape; still our view, so it is framed for that shape
+    older = view._ours[client.client_id][-2]
+    cam.position = tuple(older)
+    cam.aspect = 0.6
+    view._camera_moved(cam)
+    want, _ = camera_for("panda", cam.fov, 0.6)
+    assert cam.position == pytest.approx(tuple(want))
     cam.position = (3.0, -2.0, 1.5)  # the user moved it
     cam.aspect = 0.8
     view._camera_moved(cam)
