@@ -525,7 +525,8 @@ class DemoView:
             if known is None:
                 cam.on_update(self._camera_moved)
                 ours.append(np.asarray(self.server.initial_camera.position, dtype=float))
-            ours.append(np.asarray(pos, dtype=float))
+            ours[:] = [p for p in ours if not np.allclose(p, pos, atol=1e-3)]
+            ours.append(np.asarray(pos, dtype=float))  # once, and last: the latest
             del ours[:-OURS_KEPT]
             since = known[2] if known is not None else time.monotonic()
             self._framed[c.client_id] = (aspect, np.asarray(cam.position, dtype=float), since)
@@ -547,10 +548,16 @@ class DemoView:
         ours = [pos0, *self._ours.get(cid, [])]
         moved = not any(np.allclose(seen, p, atol=1e-3) for p in ours)
         reshaped = abs(aspect - aspect0) > 0.03 * aspect0
+        # one of our older framings: it reached the browser after a newer one (a loaded
+        # browser applies its messages late), or the report left before the newer one
+        # arrived. viser sends a camera position only when it differs from the last
+        # report, so a reframe that matched a stale report was never sent: send it now.
+        stale = not moved and not np.allclose(seen, pos0, atol=1e-3)
         settling = time.monotonic() - since < FRAME_SETTLE_S
-        if reshaped and not moved:  # the view is still ours: always, however often the
-            # canvas changes (a slow browser docks its panels one by one, for up to a
-            # minute after connecting; a budget spent on those left the view mis-framed)
+        if (reshaped or stale) and not moved:  # the view is still ours: always, however
+            # often the canvas changes (a slow browser docks its panels one by one, for
+            # up to a minute after connecting; a budget spent on those left the view
+            # mis-framed)
             self.reset_view(cam.client)
         elif settling and (reshaped or moved):
             n = self._reframes.get(cid, 0)

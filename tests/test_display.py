@@ -10,6 +10,7 @@ import io
 import re
 from collections.abc import Iterator
 
+import numpy as np
 import pytest
 import viser
 
@@ -144,3 +145,56 @@ def test_a_canvas_reshaped_under_an_unmoved_view_is_always_framed_again(demo) ->
     cam.aspect = 0.8
     view._camera_moved(cam)
     assert cam.position == (3.0, -2.0, 1.5)
+
+
+class _ViserLikeCamera(_FakeCamera):
+    """Like viser's camera handle: a position is sent to the browser only when it
+    differs from the last one known (set by us or reported by the browser)."""
+
+    def __init__(self, client: object, aspect: float, position: tuple[float, ...]) -> None:
+        self._position: tuple[float, ...] = ()
+        self.sent: list[tuple[float, ...]] = []
+        super().__init__(client, aspect)  # (sets a placeholder position)
+        self._position, self.sent = tuple(position), []
+
+    @property  # type: ignore[override]
+    def position(self) -> tuple[float, ...]:
+        return self._position
+
+    @position.setter
+    def position(self, value: tuple[float, ...]) -> None:
+        if len(value) != len(self._position) or not np.allclose(value, self._position):
+            self.sent.append(tuple(value))
+        self._position = tuple(value)
+
+    def report(self, position: tuple[float, ...], aspect: float) -> None:
+        """A camera message from the browser: what it showed when it sent it."""
+        self._position, self.aspect = tuple(position), aspect
+
+
+def test_a_framing_overtaken_by_an_older_one_is_sent_again(demo) -> None:  # type: ignore[no-untyped-def]
+    """Measured in a full browser run under load: the first framing (for the canvas
+    before the panels docked) reached the browser after the reframe for the docked
+    canvas had been skipped, because the browser's report still showed the initial
+    camera, which that reframe equals. The view must end framed for the canvas."""
+    from app.scene import DEFAULT_ASPECT, camera_for
+
+    view, _session = demo
+    initial = tuple(float(v) for v in view.server.initial_camera.position)
+    client = _FakeClient(990_002, 1366 / 768)
+    cam = _ViserLikeCamera(client, 1366 / 768, initial)
+    client.camera = cam
+    view.reset_view(client)  # the first report: the full-width canvas
+    wide, _ = camera_for("panda", cam.fov, 1366 / 768)
+    assert cam.sent[-1] == pytest.approx(tuple(wide))
+    cam.report(initial, DEFAULT_ASPECT)  # the panels docked; the framing not applied yet
+    view._camera_moved(cam)
+    cam.report(tuple(wide), DEFAULT_ASPECT)  # now the browser applies the old framing
+    view._camera_moved(cam)
+    want, _ = camera_for("panda", cam.fov, DEFAULT_ASPECT)
+    assert cam.position == pytest.approx(tuple(want))
+    assert cam.sent[-1] == pytest.approx(tuple(want))  # and it was sent to the browser
+    n = len(cam.sent)
+    cam.report(tuple(want), DEFAULT_ASPECT)  # the browser shows it: nothing more to send
+    view._camera_moved(cam)
+    assert len(cam.sent) == n
