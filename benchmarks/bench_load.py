@@ -284,9 +284,16 @@ def run(
     stalled: int = 0,
     server: Server | None = None,
     warmup: float = 20.0,
+    stalled_wait: float = 0.0,
 ) -> dict[str, Any]:
     """One load run against ``server`` (started here if None), after ``warmup`` seconds
-    (the API process fills its 15 s chart histories first). Returns the figures."""
+    (the API process fills its 15 s chart histories first). Returns the figures.
+
+    ``stalled_wait`` [s]: after the run, keep the stalled subscribers open up to this
+    long until the server has dropped them all. The server drops one once its sends
+    block for 2 s, which happens only after the kernel's send buffer for that socket
+    is full (it grows, tcp_wmem); on a loaded machine the stream is slower and that
+    took longer than a 20 s run once (a fresh-clone suite, December 2026)."""
     import httpx
 
     own = server is None
@@ -319,9 +326,15 @@ def run(
         arun(main())
         wall = time.perf_counter() - wall0
         h1 = httpx.get(f"{srv.base}/api/health", timeout=10).json()
+        cpu = {k: (cpu_seconds(p) - cpu0[k]) / wall for k, p in pids.items()}
+        deadline = time.monotonic() + stalled_wait
+        while stalled and h1["server"]["ws_dropped_slow"] < stalled:
+            if time.monotonic() > deadline:
+                break
+            time.sleep(0.5)
+            h1["server"] = httpx.get(f"{srv.base}/api/health", timeout=10).json()["server"]
         for s in stalled_socks:
             s.close()
-        cpu = {k: (cpu_seconds(p) - cpu0[k]) / wall for k, p in pids.items()}
         r0, r1 = h0["realtime"], h1["realtime"]
         ticks = r1["ticks"] - r0["ticks"]
         late = r1["late_ticks"] - r0["late_ticks"]

@@ -21,7 +21,7 @@ from .helpers import load_benchmark, run_async
 
 def test_short_load_run_no_5xx_no_backlog_physics_ticking() -> None:
     bench = load_benchmark("bench_load")
-    r = bench.run(subscribers=10, rate=50.0, seconds=20.0, stalled=1, warmup=2.0)
+    r = bench.run(subscribers=10, rate=50.0, seconds=20.0, stalled=1, warmup=2.0, stalled_wait=40.0)
     print(bench.HEAD)
     print(bench.row(r))
     assert r["http_5xx"] == 0, r["status"]
@@ -29,7 +29,7 @@ def test_short_load_run_no_5xx_no_backlog_physics_ticking() -> None:
     assert r["status"].get(200, 0) > 100  # the REST clients were served
     assert r["ws_closed_early"] == 0 and r["ws_refused"] == 0
     assert r["ws_received_min"] > 0  # every subscriber got messages
-    # the subscriber that never reads was dropped, not buffered for
+    # the subscriber that never reads was dropped (within 40 s more), not buffered for
     assert r["server"]["ws_dropped_slow"] >= 1
     assert r["ticks"] > 0 and r["physics_alive"] and r["physics_restarts"] == 0
 
