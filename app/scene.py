@@ -436,11 +436,12 @@ class DemoView:
         self._lat: LatestSnapshot | None = None  # last latest() (reused by the status line)
         self._lat_wall = 0.0
         self._last_tick = -1
-        # client id: (aspect, camera position) of our last framing, first framing time
-        self._framed: dict[int, tuple[float, np.ndarray, float]] = {}
+        # client id: (aspect of our last framing, first framing time)
+        self._framed: dict[int, tuple[float, float]] = {}
         self._reframes: dict[int, int] = {}  # automatic reframes so far, per client
-        # the camera positions we set lately, per client: a report that still carries one
-        # of them (sent before our last framing reached the browser) is not the user's
+        # the camera positions we set lately, per client, the latest last: a report that
+        # still carries one of them (sent before our last framing reached the browser) is
+        # not the user's
         self._ours: dict[int, list[np.ndarray]] = {}
         server.on_client_disconnect(self._client_left)
         server.scene.set_up_direction("+z")
@@ -528,8 +529,8 @@ class DemoView:
             ours[:] = [p for p in ours if not np.allclose(p, pos, atol=1e-3)]
             ours.append(np.asarray(pos, dtype=float))  # once, and last: the latest
             del ours[:-OURS_KEPT]
-            since = known[2] if known is not None else time.monotonic()
-            self._framed[c.client_id] = (aspect, np.asarray(cam.position, dtype=float), since)
+            since = known[1] if known is not None else time.monotonic()
+            self._framed[c.client_id] = (aspect, since)
 
     def _camera_moved(self, cam: Any) -> None:
         """Frame again when the canvas changed shape (window resized, panels docked
@@ -539,20 +540,20 @@ class DemoView:
         framed = self._framed.get(cid)
         if framed is None:
             return
-        aspect0, pos0, since = framed
+        aspect0, since = framed
         try:
             aspect = float(cam.aspect)
         except (TypeError, ValueError):
             return
         seen = np.asarray(cam.position, dtype=float)
-        ours = [pos0, *self._ours.get(cid, [])]
+        ours = self._ours[cid]  # set with _framed; never empty
         moved = not any(np.allclose(seen, p, atol=1e-3) for p in ours)
         reshaped = abs(aspect - aspect0) > 0.03 * aspect0
         # one of our older framings: it reached the browser after a newer one (a loaded
         # browser applies its messages late), or the report left before the newer one
         # arrived. viser sends a camera position only when it differs from the last
         # report, so a reframe that matched a stale report was never sent: send it now.
-        stale = not moved and not np.allclose(seen, pos0, atol=1e-3)
+        stale = not moved and not np.allclose(seen, ours[-1], atol=1e-3)
         settling = time.monotonic() - since < FRAME_SETTLE_S
         if (reshaped or stale) and not moved:  # the view is still ours: always, however
             # often the canvas changes (a slow browser docks its panels one by one, for

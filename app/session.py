@@ -30,6 +30,7 @@ from hri_core.plants.base import PlantInfo
 from hri_core.run import axis_names
 from hri_core.safety import FLAG_OVERSPEED, FLAG_STALE_INPUT, flag_names
 from hri_core.scenario import SCENARIO_DIR, Scenario, load_scenario, load_scenario_data
+from hri_core.telemetry_layout import F_FLAGS
 
 from .live_params import (
     CONTINUOUS,
@@ -429,10 +430,9 @@ class LiveSession(TelemetryReader):
                 max(0.0, self.presence - rate) if self.stale else min(1.0, self.presence + rate)
             )
             for slot, lane in self.lanes.items():
-                lane.step(self.t, x_Hd, k, presence=self.presence)
-                flags = int(lane.rows[k, -2])
+                flags = lane.step(self.t, x_Hd, k, presence=self.presence)
                 if self.stale:
-                    lane.rows[k, -2] = float(flags | FLAG_STALE_INPUT)
+                    lane.rows[k, lane.cols[F_FLAGS]] = float(flags | FLAG_STALE_INPUT)
                 if flags & FLAG_OVERSPEED:
                     self._note_overspeed(slot, lane, k)
             if self.recording is not None:

@@ -124,8 +124,8 @@ def test_a_canvas_reshaped_under_an_unmoved_view_is_always_framed_again(demo) ->
     client = _FakeClient(990_001, 0.9)  # narrow canvases: the framing depends on the width
     cam = client.camera
     view.reset_view(client)
-    aspect0, pos0, since = view._framed[client.client_id]
-    view._framed[client.client_id] = (aspect0, pos0, since - 10 * FRAME_SETTLE_S)  # settled
+    aspect0, since = view._framed[client.client_id]
+    view._framed[client.client_id] = (aspect0, since - 10 * FRAME_SETTLE_S)  # settled
     for k in range(MAX_AUTO_REFRAMES + 3):
         before = cam.position
         cam.aspect = 0.9 * 0.93 ** (k + 1)
