@@ -152,6 +152,7 @@ def _component_times(lane: Lane, n: int) -> dict[str, float]:
                 theta,
                 u,
                 phi,
+                False,
             )
         t3b = pc()
         safety_step(

@@ -52,6 +52,11 @@ class PostureParams:
         _positive("controller.posture", (self.K_q, self.D_q), allow_zero=True)
 
 
+P_ANTI_WINDUP = 15  # AdaptiveParams.pack(): the anti-windup flag,
+P_CLIPPED_GAIN = 16  # the robust term's gain bound after a clipped step (inf = none)
+N_PACK = 17  # the length of AdaptiveParams.pack()
+
+
 @dataclass(frozen=True)
 class AdaptiveParams:
     """The adaptive robust law (28)-(29).
@@ -69,6 +74,14 @@ class AdaptiveParams:
       at a finite sample rate dt it destabilises once K + gain exceeds ~2·m/dt (m the
       smallest task-space inertia). The continuous-time proof has no such limit; ``None``
       is the law as printed.
+    - ``anti_windup``: on a step after the safety layer clipped the torque (saturation or
+      the torque-rate limit), θ̂_j of (29) may fall (its leak -a θ̂_j acts) but not grow,
+      and the robust term's gain is bounded by ``clipped_gain_max`` [N·s/m] (``None``:
+      ``robust_gain_max``). The proof of (29) assumes the torque (28) asks for is applied;
+      when it is clipped, ‖z‖ grows for a reason no gain can remove, (29) integrates it
+      (conditional integration is the usual anti-windup of an integrator), and a high
+      gain through a clipped, rate-limited actuator can hold a limit cycle
+      (docs/design.md, "The robust term's gain"). ``False`` is (28)-(29) as printed.
     """
 
     K: tuple[float, ...]
@@ -80,11 +93,15 @@ class AdaptiveParams:
     damping: float = 1e-3
     posture: PostureParams = field(default_factory=PostureParams)
     robust_gain_max: float | None = None
+    anti_windup: bool = True
+    clipped_gain_max: float | None = None
 
     def __post_init__(self) -> None:
         _positive("controller.K", self.K)
         if self.robust_gain_max is not None:
             _positive("controller.robust_gain_max", (self.robust_gain_max,))
+        if self.clipped_gain_max is not None:
+            _positive("controller.clipped_gain_max", (self.clipped_gain_max,), allow_zero=True)
         if len(self.b) != 4 or len(self.theta0) != 4:
             raise ConfigError("b and theta0 need 4 values (j = 1..4)", key="controller")
         _positive("controller.b", self.b)
@@ -98,8 +115,9 @@ class AdaptiveParams:
         return self.a.meets_paper_conditions and self.sigma.meets_paper_conditions
 
     def pack(self) -> np.ndarray:
-        """``(16,)``: b(4), a-schedule(3), σ-schedule(3), phi1 flag, damping, K_q, D_q,
-        robust gain bound (inf = none), 0."""
+        """``(N_PACK,)``: b(4), a-schedule(3), σ-schedule(3), phi1 flag, damping, K_q, D_q,
+        robust gain bound (inf = none), anti-windup flag (P_ANTI_WINDUP), gain bound after
+        a clipped step (P_CLIPPED_GAIN, inf = none)."""
         return np.array(
             [
                 *self.b,
@@ -110,7 +128,8 @@ class AdaptiveParams:
                 self.posture.K_q,
                 self.posture.D_q,
                 np.inf if self.robust_gain_max is None else self.robust_gain_max,
-                0.0,
+                1.0 if self.anti_windup else 0.0,
+                np.inf if self.clipped_gain_max is None else self.clipped_gain_max,
             ]
         )
 
@@ -210,7 +229,7 @@ def posture_torque(
 
 @kernel
 def adaptive_torque(
-    P: np.ndarray,  # (16,) AdaptiveParams.pack()
+    P: np.ndarray,  # (N_PACK,) AdaptiveParams.pack()
     K: np.ndarray,  # (n,) diagonal gain
     t: float,
     dt: float,
@@ -226,8 +245,12 @@ def adaptive_torque(
     theta: np.ndarray,  # (4,) θ̂_j, advanced in place by (29)
     u: np.ndarray,  # (n,) out: task-space command, eq. (28)
     phi: np.ndarray,  # (4,) out: φ_j
+    limited: bool,  # the safety layer clipped the last applied torque
 ) -> np.ndarray:
-    """Eq. (28)-(29) and τ = Jᵀu + N τ₀. Returns τ: (nq,)."""
+    """Eq. (28)-(29) and τ = Jᵀu + N τ₀. Returns τ: (nq,).
+
+    With ``limited`` and the anti-windup flag set (AdaptiveParams.anti_windup) θ̂ keeps
+    only the leak of (29)."""
     Jp = damped_pinv(J, P[11])
     nJi = _norm(Jp)  # ‖J⁻¹‖ ≈ ‖J⁺‖ (= ‖J⁻ᵀ‖ in the Frobenius norm)
     n_xr = _norm(xr_dot)
@@ -242,18 +265,21 @@ def adaptive_torque(
     a_t = schedule_value(P[4], P[5], P[6], t)
     s_t = schedule_value(P[7], P[8], P[9], t)
     robust = 0.0
+    grow = not (limited and P[P_ANTI_WINDUP] == 1.0)
     for j in range(4):
         den = phi[j] * nz + s_t
         if den > 0.0:
             pj2 = phi[j] * phi[j]
             robust += theta[j] * pj2 / den
-            theta[j] += dt * (-a_t * theta[j] + P[j] * pj2 * nz * nz / den)
+            rate = P[j] * pj2 * nz * nz / den if grow else 0.0
+            theta[j] += dt * (-a_t * theta[j] + rate)
         else:
             theta[j] += dt * (-a_t * theta[j])
         if theta[j] < 0.0:  # (29) keeps θ̂ >= 0 from θ̂(0) >= 0; guard rounding
             theta[j] = 0.0
-    if robust > P[14]:
-        robust = P[14]
+    bound = P[14] if grow else min(P[14], P[P_CLIPPED_GAIN])
+    if robust > bound:
+        robust = bound
     for i in range(z.shape[0]):
         u[i] = -K[i] * z[i] - robust * z[i] - f_task[i]
     tau = matTvec(J, u)

@@ -14,7 +14,7 @@ import numpy as np
 
 from ._jit import kernel
 from .controllers import AdaptiveParams, adaptive_torque, model_based_torque
-from .safety import SafetyParams, safety_step
+from .safety import FLAG_NONFINITE_TAU, SafetyParams, safety_step
 
 
 @kernel
@@ -75,7 +75,7 @@ def fuzz_kernel(
         if np.random.uniform(0.0, 1.0) < 0.2:  # θ̂ anywhere it may have wandered
             theta[:] = 10.0 ** np.random.uniform(-3.0, 6.0, 4)
         tau_a = adaptive_torque(
-            P, K, it * 1e-3, 1e-3, J, Jd, q, qd, q_home, z, xr, xrr, f, theta, u, phi
+            P, K, it * 1e-3, 1e-3, J, Jd, q, qd, q_home, z, xr, xrr, f, theta, u, phi, it % 2 == 1
         )
         for j in range(4):
             if not math.isfinite(theta[j]):
@@ -86,7 +86,7 @@ def fuzz_kernel(
         for tau_cmd, prev in ((tau_a, tau_prev_a), (tau_m, tau_prev_m)):
             before = prev.copy()
             fl = safety_step(tau_cmd, q, qd, tau_limit, q_min, q_max, qd_max, rate_step, saf, prev)
-            if fl & 4:
+            if fl & FLAG_NONFINITE_TAU:
                 flagged += 1
             for i in range(nq):
                 if not math.isfinite(prev[i]):

@@ -23,6 +23,7 @@ from numba.experimental import structref
 
 from ._jit import kernel
 from .controllers import (
+    N_PACK,
     AdaptiveParams,
     ModelBasedParams,
     adaptive_torque,
@@ -58,6 +59,8 @@ from .safety import (
     FLAG_BAD_TARGET,
     FLAG_FORCE_CAP,
     FLAG_OVERSPEED,
+    FLAG_RATE_LIMITED,
+    FLAG_SATURATED,
     FLAG_SIM_WARNING,
     FLAG_SPEED_LIMIT,
     FLAG_WORKSPACE,
@@ -125,7 +128,7 @@ LANE_FIELDS = (
     "workspace",  # box (2, nh)
     "imp",  # impedance gains (6, nt)
     "K",  # controller K (nt,)
-    "P",  # adaptive params (16,)
+    "P",  # adaptive params (controllers.N_PACK,)
     "lims",  # safety (4, nq)
     "saf",  # safety scalars (5,)
     "q_home",  # posture (nq,)
@@ -144,8 +147,9 @@ LANE_FIELDS = (
     "istate",
     "f_true",  # (nh,) limb force applied to the hand this step
     "fbuf",  # (D + 1, nh) delay line of the undelayed limb force
-    "aw",  # (3,) anti-windup share of the estimator update; oscillation-guard gain;
-    # the joints' speed as a fraction of their limits (max_j |q̇_j|/q̇_max,j, measured)
+    "aw",  # (4,) anti-windup share of the estimator update; oscillation-guard gain;
+    # the joints' speed as a fraction of their limits (max_j |q̇_j|/q̇_max,j, measured);
+    # 1 if the safety layer clipped the last torque (saturated or rate-limited), else 0
     "osc",  # (rest_policy.N_STATE, nh) the robust rest policy's filters
     "S",  # scratch ...
     "r",
@@ -496,7 +500,23 @@ def lane_kernel(
     phi = np.zeros(4)
     if cfg[C_CTRL] == 0.0:
         tau_cmd = adaptive_torque(
-            P, K, t, dt, J, Jdot, q, qd, q_home, z, xr_dot, xr_ddot, f_ctrl, theta, u, phi
+            P,
+            K,
+            t,
+            dt,
+            J,
+            Jdot,
+            q,
+            qd,
+            q_home,
+            z,
+            xr_dot,
+            xr_ddot,
+            f_ctrl,
+            theta,
+            u,
+            phi,
+            aw[3] != 0.0,
         )
     else:
         tau_cmd = model_based_torque(
@@ -517,7 +537,9 @@ def lane_kernel(
             u,
         )
     # -- safety layer ---------------------------------------------------------------------------
-    flags |= safety_step(tau_cmd, q, qd, lims[0], lims[1], lims[2], lims[3], cfg[C_RATE], saf, tau)
+    clipped = safety_step(tau_cmd, q, qd, lims[0], lims[1], lims[2], lims[3], cfg[C_RATE], saf, tau)
+    aw[3] = 1.0 if (clipped & (FLAG_SATURATED | FLAG_RATE_LIMITED)) != 0 else 0.0
+    flags |= clipped
     # -- telemetry row, written field by field from the layout (telemetry_layout.FIELDS) --------
     row = rows[k]
     row[cols[F_T]] = t
@@ -602,7 +624,7 @@ class Lane:
             self.theta0 = np.asarray(ctrl.theta0, float)
         else:
             self.K = np.zeros(nt)
-            self.P = np.zeros(16)
+            self.P = np.zeros(N_PACK)
             self.theta0 = np.zeros(4)
         self.model_based = isinstance(ctrl, ModelBasedParams)
         est_params = config.estimator
@@ -695,7 +717,7 @@ class Lane:
         self.tau = np.zeros(nq)
         self.last_target = np.zeros(nh)
         self.istate = np.zeros(N_ISTATE, dtype=np.int64)  # I_WARN, I_KPREV, I_FBUF
-        self.aw = np.ones(3)
+        self.aw = np.ones(4)
         self.osc = np.zeros((N_STATE, nh))
         self.f_true = np.zeros(nh)
         self._S = np.zeros(est_params.p)
@@ -789,6 +811,7 @@ class Lane:
         self.f_true[:] = 0.0
         self.aw[:] = 1.0
         self.aw[2] = 0.0  # at rest
+        self.aw[3] = 0.0  # no torque clipped yet
         self.osc[:] = 0.0
         self._rng = np.random.default_rng(self._seed)  # the same noise after every reset
         self._noise_i = self._noise.shape[0]

@@ -228,6 +228,8 @@ class ControllerSection(_Strict):
     damping: Positive = 1e-3
     posture: PostureSection = PostureSection()
     robust_gain_max: Positive | None = None  # [N·s/m] (AdaptiveParams)
+    anti_windup: bool = True  # after a clipped torque: θ̂ does not grow, gain bound below
+    clipped_gain_max: NonNeg | None = None  # [N·s/m] (AdaptiveParams)
 
 
 class EstimatorSection(_Strict):
@@ -647,6 +649,8 @@ class Scenario:
                 damping=c.damping,
                 posture=posture,
                 robust_gain_max=c.robust_gain_max,
+                anti_windup=c.anti_windup,
+                clipped_gain_max=c.clipped_gain_max,
             )
         else:
             ctrl = ModelBasedParams(K_z=c.K_z, damping=c.damping, posture=posture)

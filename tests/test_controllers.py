@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from hri_core.controllers import (
+    N_PACK,
     AdaptiveParams,
     ModelBasedParams,
     PostureParams,
@@ -86,14 +87,16 @@ def test_matvec_and_matTvec(case) -> None:
 
 
 # --- adaptive robust law (28)-(29) ----------------------------------------------------------------
-def _adaptive_call(params: AdaptiveParams, J, Jdot, q, qd, z, xr_dot, xr_ddot, f, theta, t=0.0):
+def _adaptive_call(
+    params: AdaptiveParams, J, Jdot, q, qd, z, xr_dot, xr_ddot, f, theta, t=0.0, limited=False
+):
     n, nq = J.shape
     u = np.empty(n)
     phi = np.empty(4)
     K = np.broadcast_to(np.asarray(params.K, float), (n,)).copy()
     tau = adaptive_torque(
         params.pack(), K, t, DT, J, Jdot, q, qd, np.zeros(nq), z, xr_dot, xr_ddot, f, theta,
-        u, phi,
+        u, phi, limited,
     )  # fmt: skip
     return tau, u, phi
 
@@ -129,6 +132,62 @@ def test_adaptive_law_closed_form_1dof() -> None:
     np.testing.assert_allclose(tau, [2.0 * u_exp], rtol=1e-12)  # τ = Jᵀ u, no null space
     th_exp = th0 + DT * (-0.1 * th0 + np.array(params.b) * expected_phi**2 * 0.09 / den)
     np.testing.assert_allclose(theta, th_exp, rtol=1e-12)
+
+
+@pytest.mark.parametrize("anti_windup", [True, False])
+def test_theta_does_not_grow_while_the_torque_is_clipped(anti_windup: bool) -> None:
+    """With the last torque clipped by the safety layer, (29) keeps only its leak -a θ̂
+    (AdaptiveParams.anti_windup); the torque of (28) is the same either way, and with the
+    flag off θ̂ follows (29) as printed."""
+    params = AdaptiveParams(
+        K=(1.5,), b=(1.0, 2.0, 3.0, 4.0), a=Schedule("constant", 0.1),
+        sigma=Schedule("constant", 0.05), theta0=(0.1, 0.2, 0.3, 0.4), anti_windup=anti_windup,
+    )  # fmt: skip
+    J, Jdot = np.array([[2.0]]), np.array([[0.5]])
+    q, qd = np.array([0.3]), np.array([-0.8])
+    z, xr_dot, xr_ddot, f = np.array([0.3]), np.array([1.2]), np.array([-0.7]), np.array([0.4])
+    free, clipped = np.array(params.theta0), np.array(params.theta0)
+    tau_free, _, _ = _adaptive_call(params, J, Jdot, q, qd, z, xr_dot, xr_ddot, f, free)
+    tau_clip, _, _ = _adaptive_call(
+        params, J, Jdot, q, qd, z, xr_dot, xr_ddot, f, clipped, limited=True
+    )
+    np.testing.assert_allclose(tau_clip, tau_free, rtol=1e-12)
+    th0 = np.array(params.theta0)
+    assert np.all(free > th0)  # ‖z‖ > 0: (29) grows θ̂
+    if anti_windup:
+        np.testing.assert_allclose(clipped, th0 * (1.0 - DT * 0.1), rtol=1e-12)
+    else:
+        np.testing.assert_allclose(clipped, free, rtol=1e-12)
+
+
+def test_the_robust_gain_is_bounded_lower_after_a_clipped_step() -> None:
+    """``clipped_gain_max`` bounds the robust term's gain Σ θ̂_j φ_j²/(φ_j‖z‖ + σ_j) of (28)
+    on a step after the torque was clipped, ``robust_gain_max`` on the others."""
+    params = AdaptiveParams(
+        K=(1.5,), b=(1.0, 1.0, 1.0, 1.0), sigma=Schedule("constant", 0.01),
+        theta0=(50.0, 50.0, 50.0, 50.0), robust_gain_max=100.0, clipped_gain_max=40.0,
+    )  # fmt: skip
+    J, Jdot = np.array([[2.0]]), np.array([[0.5]])
+    q, qd = np.array([0.3]), np.array([-0.8])
+    z, xr_dot, xr_ddot, f = np.array([0.3]), np.array([1.2]), np.array([-0.7]), np.array([0.4])
+    th = np.array(params.theta0)
+    _, u_free, phi = _adaptive_call(params, J, Jdot, q, qd, z, xr_dot, xr_ddot, f, th.copy())
+    assert np.sum(th * phi**2 / (phi * 0.3 + 0.01)) > 100.0  # both bounds act
+    _, u_clip, _ = _adaptive_call(
+        params, J, Jdot, q, qd, z, xr_dot, xr_ddot, f, th.copy(), limited=True
+    )
+    np.testing.assert_allclose(u_free, [-1.5 * 0.3 - 100.0 * 0.3 - 0.4], rtol=1e-12)
+    np.testing.assert_allclose(u_clip, [-1.5 * 0.3 - 40.0 * 0.3 - 0.4], rtol=1e-12)
+    off = AdaptiveParams(
+        K=(1.5,), sigma=Schedule("constant", 0.01), theta0=(50.0, 50.0, 50.0, 50.0),
+        robust_gain_max=100.0, clipped_gain_max=40.0, anti_windup=False,
+    )  # fmt: skip
+    _, u_off, _ = _adaptive_call(
+        off, J, Jdot, q, qd, z, xr_dot, xr_ddot, f, th.copy(), limited=True
+    )
+    np.testing.assert_allclose(u_off, u_free, rtol=1e-12)  # (28) as printed, bound 100
+    with pytest.raises(ConfigError, match="clipped_gain_max"):
+        AdaptiveParams(K=(1.0,), clipped_gain_max=-1.0)
 
 
 @settings(max_examples=40, deadline=None)
@@ -238,7 +297,7 @@ def test_adaptive_posture_torque_is_in_null_space(seed: int, shape) -> None:
 
 
 def test_adaptive_params_validation() -> None:
-    assert AdaptiveParams(K=(1.0,)).pack().shape == (16,)
+    assert AdaptiveParams(K=(1.0,)).pack().shape == (N_PACK,)
     assert AdaptiveParams(K=(1.0,), phi1="proof").pack()[10] == 1.0
     assert AdaptiveParams(K=(1.0,), phi1="printed").pack()[10] == 0.0
     assert not AdaptiveParams(K=(1.0,)).meets_paper_conditions

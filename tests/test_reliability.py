@@ -159,30 +159,50 @@ def test_a_stiff_human_overpowering_teaching_mode_raises_the_overspeed_alarm() -
     assert shown() == 0
 
 
+YANKS = {  # [-] directions of the 0.35 m yank (normalised below)
+    "+x": (1.0, 0.0, 0.0),
+    "-z": (0.0, 0.0, -1.0),
+    "+z": (0.0, 0.0, 1.0),
+    "diagonal": (0.6, -0.6, 0.5),
+}
+
+
+@pytest.mark.parametrize("direction", sorted(YANKS))
 @pytest.mark.parametrize("teaching", [False, True])
-def test_an_arm_overpowered_by_a_stiff_human_comes_back(teaching: bool) -> None:
+def test_an_arm_overpowered_by_a_stiff_human_comes_back(teaching: bool, direction: str) -> None:
     """The GUI's stiffest human (G_H = 5000 N/m) and the handle moved 0.35 m at once: the
     limb pulls with its 140 N cap, more than the wrist joints can resist. When the handle
-    comes back the arm must follow it home. (With the torque clipped joint by joint it
-    folded about the wrist and stayed pinned 0.26 m (free) or 0.58 m (teaching mode)
-    from home, the human pulling with 140 N.)"""
+    comes back the arm must follow it home and hold still there. (With the torque clipped
+    joint by joint it folded about the wrist and stayed pinned 0.26 m (free) or 0.58 m
+    (teaching mode) from home, the human pulling with 140 N. With the robust term's gain
+    bounded at 100 N·s/m instead of 50, after the yanks along -z, +z and the diagonal
+    (free) the arm stayed in a saturated 2 Hz cycle about the hand, the wrist pitching
+    ±0.4 rad at its 12 N·m limit and the joints past their speed limits: torque variation
+    about 1100 N·m/s in the fixed lane, and in the robust lane after the diagonal one.)"""
+    d = np.asarray(YANKS[direction])
     s = LiveSession("panda")
     s.update_params({"teaching_mode": teaching, "G_H": 5000.0, "C_H": 200.0})
     for _ in range(700):
         s.tick()
-    s.set_handle(s.home + np.array([0.35, 0.0, 0.0]), source="api")
+    s.set_handle(s.home + 0.35 * d / np.linalg.norm(d), source="api")
     for _ in range(3000):
         s.tick()
     s.set_handle(s.home.copy(), source="api")
-    for _ in range(4000):
+    for _ in range(5000):
         s.tick()
-    for name, t in s.telemetry(7.0).items():
+    for name, t in s.telemetry(8.0).items():
         f = np.linalg.norm(t["f"], axis=1)
         gap = float(np.linalg.norm(t["x"][-1] - s.home))
-        print(name, "teaching" if teaching else "free", "peak force", f.max(), "N; end", gap, "m")
-        assert f.max() > 57.0  # the pull did exceed what the arm can resist along x
+        last = t["t"] > t["t"][-1] - 2.0
+        tv = float(np.abs(np.diff(t["tau"][last], axis=0)).sum()) / 2.0  # [N·m/s]
+        qd = float(np.abs(t["qd"][last]).max())
+        mode = "teaching" if teaching else "free"
+        print(name, mode, direction, "peak force", f.max(), "N; end", gap, "m")
+        print("  last 2 s: torque variation", tv, "N·m/s; joint speed", qd, "rad/s")
+        assert f.max() > 57.0  # the pull did exceed what the arm can resist
         assert gap < 0.005
         assert f[-1] < 1.0
+        assert tv < 1.0 and qd < 0.01  # at rest: no cycle
         assert np.all(np.isfinite(t["tau"]))
 
 
