@@ -525,10 +525,12 @@ class LiveSession(TelemetryReader):
             leash = lane.config.assist.leash if lane.config.rest == "intent_robust" else None
             lanes[name] = LiveWindow(
                 lane.name,
+                lane.config.rest,
                 rows[:, sl["tau"]],
                 rows[:, sl["x"]],
                 rows[:, sl["x_hat"]],
                 rows[:, sl["f"]],
+                rows[:, sl["flags"]].ravel(),
                 leash or 0.0,
             )
         shown = self._shown_ticks()

@@ -6,6 +6,8 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 
+from .safety import FLAG_RATE_LIMITED
+
 if TYPE_CHECKING:  # a type only: RunResult.summary calls these (docs/design.md, "Layers")
     from .telemetry import LaneTelemetry
 
@@ -270,14 +272,19 @@ def stability(m: dict[str, Any], ref: dict[str, Any] | None) -> dict[str, Any]:
     }
 
 
+RATE_LIMITED_SHARE_WARN = 0.25  # [-] share of a second's steps at the torque-rate limit
+
+
 class LiveWindow(NamedTuple):
     """The last second of one lane, as :func:`live_warnings` reads it."""
 
     name: str
+    rest: str  # its rest policy (rest_policy.REST_POLICIES): "fixed" is the reference
     tau: np.ndarray  # (T, nq) [N·m]
     x: np.ndarray  # (T, nh) [m or rad]
     x_hat: np.ndarray  # (T, nh) [m or rad]
     f: np.ndarray  # (T, nh) [N or N·m]
+    flags: np.ndarray  # (T,) safety.FLAG_* bits per step
     leash: float  # [m or rad]; 0: none
 
 
@@ -288,12 +295,15 @@ def live_warnings(
     overspeed: dict[str, float] | None = None,
     speed_unit: str = "m/s",
 ) -> list[str]:
-    """Warnings for a live view from the last second of each lane (``lanes[slot]``, the
-    fixed lane first):
+    """Warnings for a live view from the last second of each lane (``lanes[slot]``):
 
     - **oscillates**: the torque total variation per second exceeds
-      :data:`CHATTER_TV_RATIO` × the fixed lane's and 1 N·m/s (the chatter criterion of
-      :func:`stability`);
+      :data:`CHATTER_TV_RATIO` × that of the first lane shown with the fixed rest policy,
+      and 1 N·m/s (the chatter criterion of :func:`stability`); without a fixed-rest lane
+      on screen there is no reference and no such warning;
+    - **rate limit**: on more than :data:`RATE_LIMITED_SHARE_WARN` of the steps the safety
+      layer held the torque to its rate limit: a controller that chatters or cycles
+      against its actuator, whatever the other lanes do (the fixed lane too);
     - **winds up**: its estimate x̂_Hd runs ahead of the handle, in the direction the
       human pushes, by more than ``windup_distance: [m or rad]`` (or sits on its leash);
     - **overspeed**: ``overspeed[slot]`` is the peak handle speed [``speed_unit``] of a
@@ -305,11 +315,23 @@ def live_warnings(
     for slot, w in lanes.items():
         span = max((w.tau.shape[0] - 1) * dt, dt)
         tv[slot] = float(np.abs(np.diff(w.tau, axis=0)).sum() / span) if w.tau.shape[0] > 1 else 0.0
-    ref = next(iter(tv.values()), 0.0)
-    for i, (slot, w) in enumerate(lanes.items()):
-        if i > 0 and tv[slot] > max(CHATTER_TV_RATIO * ref, 1.0):
-            times = tv[slot] / max(ref, 1e-9)
-            out.append(f"{w.name} lane oscillates (torque varies {times:.0f}x the fixed lane's)")
+    ref_slot = next((slot for slot, w in lanes.items() if w.rest == "fixed"), None)
+    for slot, w in lanes.items():
+        if ref_slot is not None and slot != ref_slot:
+            ref = tv[ref_slot]
+            if tv[slot] > max(CHATTER_TV_RATIO * ref, 1.0):
+                times = tv[slot] / max(ref, 1e-9)
+                fixed = lanes[ref_slot].name
+                out.append(
+                    f"{w.name} lane oscillates (torque varies {times:.0f}x the {fixed} lane's)"
+                )
+        if w.flags.shape[0] > 0:
+            share = float(np.mean((w.flags.astype(np.int64) & FLAG_RATE_LIMITED) != 0))
+            if share > RATE_LIMITED_SHARE_WARN:
+                out.append(
+                    f"{w.name} lane's torque was at its rate limit on {share:.0%} of the last "
+                    "second's steps: it chatters or cycles against its actuator"
+                )
         ok = np.isfinite(w.x_hat).all(axis=1) & np.isfinite(w.f).all(axis=1)
         if ok.any():
             ahead = w.x_hat[ok][-1] - w.x[ok][-1]

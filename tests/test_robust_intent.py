@@ -157,11 +157,50 @@ def test_live_view_warns_when_a_lane_oscillates_or_winds_up() -> None:
         s.tick()
     warnings = s.latest()["warnings"]
     assert any("intent lane oscillates" in w for w in warnings), warnings
-    s.update_params({"right_lane": "intent_robust"})
+    assert any("intent lane's torque was at its rate limit" in w for w in warnings), warnings
+    # the arms swapped: the fixed-rest lane is the reference wherever it is shown
+    s.update_params({"left_lane": "intent", "right_lane": "fixed"})
+    s.set_handle([0.3])
+    for _ in range(2000):
+        s.tick()
+    warnings = s.latest()["warnings"]
+    assert any("intent lane oscillates" in w for w in warnings), warnings
+    assert not any(w.startswith("fixed lane") for w in warnings), warnings
+    s.update_params({"left_lane": "fixed", "right_lane": "intent_robust"})
     s.set_handle([0.3])
     for _ in range(2000):
         s.tick()
     assert s.latest()["warnings"] == []
+
+
+def test_a_lane_held_at_its_torque_rate_limit_is_warned_of_even_the_fixed_one() -> None:
+    """The rate-limit warning needs no reference lane: a fixed lane whose torque the safety
+    layer held at its rate limit on more than RATE_LIMITED_SHARE_WARN of the last second
+    (a saturated cycle, docs/design.md "The robust term's gain") is named; one at the
+    share or below is not, and neither is a lane that never hit the limit."""
+    from hri_core.metrics import RATE_LIMITED_SHARE_WARN, LiveWindow, live_warnings
+    from hri_core.safety import FLAG_RATE_LIMITED, FLAG_SATURATED
+
+    T = 1000
+    still = np.zeros((T, 1))
+
+    def window(name: str, rest: str, share: float) -> LiveWindow:
+        flags = np.zeros(T)
+        flags[: round(share * T)] = FLAG_RATE_LIMITED | FLAG_SATURATED
+        tau = np.zeros((T, 7))
+        return LiveWindow(name, rest, tau, still, np.full((T, 1), np.nan), still, flags, 0.0)
+
+    def named(share_fixed: float, share_robust: float) -> list[str]:
+        lanes = {
+            "fixed": window("fixed", "fixed", share_fixed),
+            "intent": window("intent_robust", "intent_robust", share_robust),
+        }
+        return [w.split(" ")[0] for w in live_warnings(lanes, 0.001, 0.5)]
+
+    assert named(0.6, 0.0) == ["fixed"]
+    assert named(0.6, 0.6) == ["fixed", "intent_robust"]
+    assert named(RATE_LIMITED_SHARE_WARN, 0.0) == []
+    assert named(0.0, 0.0) == []
 
 
 def _passive_rest_point(brake: np.ndarray, f: np.ndarray, m_a: float = 0.5) -> np.ndarray:
