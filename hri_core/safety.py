@@ -181,18 +181,18 @@ def safety_step(
             hi = q_max[i] - margin
             if q[i] < lo:
                 tau += S[1] * (lo - q[i]) - S[3] * min(qd[i], 0.0)
-                flags |= 1 << 7
+                flags |= FLAG_JOINT_LIMIT
             elif q[i] > hi:
                 tau += S[1] * (hi - q[i]) - S[3] * max(qd[i], 0.0)
-                flags |= 1 << 7
+                flags |= FLAG_JOINT_LIMIT
         if vfrac > 0.0:
             vmax = vfrac * qd_max[i]
             if qd[i] > vmax:
                 tau -= S[3] * (qd[i] - vmax)
-                flags |= 1 << 8
+                flags |= FLAG_VELOCITY_LIMIT
             elif qd[i] < -vmax:
                 tau -= S[3] * (qd[i] + vmax)
-                flags |= 1 << 8
+                flags |= FLAG_VELOCITY_LIMIT
         if not math.isfinite(tau):  # shaping on a non-finite state
             tau = tau_prev[i]
             finite = False
@@ -200,17 +200,17 @@ def safety_step(
         sat = max(sat, abs(tau) / tau_limit[i])
     scale = 1.0 / sat if sat > 1.0 else 1.0
     if sat > 1.0:
-        flags |= 1
+        flags |= FLAG_SATURATED
     for i in range(nq):
         tau = min(max(shaped[i] * scale, -tau_limit[i]), tau_limit[i])  # rounding guard
         d = tau - tau_prev[i]
         if d > rate_step:
             tau = tau_prev[i] + rate_step
-            flags |= 2
+            flags |= FLAG_RATE_LIMITED
         elif d < -rate_step:
             tau = tau_prev[i] - rate_step
-            flags |= 2
+            flags |= FLAG_RATE_LIMITED
         tau_prev[i] = tau
     if not finite:
-        flags |= 4
+        flags |= FLAG_NONFINITE_TAU
     return flags
