@@ -44,7 +44,7 @@ def reference_phi(J: np.ndarray, Jdot: np.ndarray, qd: np.ndarray, xr_dot: np.nd
         P, np.ones(n), 0.0, 1e-3, np.ascontiguousarray(J), np.ascontiguousarray(Jdot),
         np.zeros(nq), np.ascontiguousarray(qd), np.zeros(nq), np.zeros(n),
         np.ascontiguousarray(xr_dot), np.ascontiguousarray(xr_ddot), np.zeros(n),
-        np.zeros(4), np.zeros(n), phi,
+        np.zeros(4), np.zeros(n), phi, False,
     )  # fmt: skip
     return phi
 
