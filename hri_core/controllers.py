@@ -250,7 +250,8 @@ def adaptive_torque(
     """Eq. (28)-(29) and τ = Jᵀu + N τ₀. Returns τ: (nq,).
 
     With ``limited`` and the anti-windup flag set (AdaptiveParams.anti_windup) θ̂ keeps
-    only the leak of (29)."""
+    only the leak of (29) and the robust term's gain is bounded by the lower of the two
+    bounds (P_CLIPPED_GAIN)."""
     Jp = damped_pinv(J, P[11])
     nJi = _norm(Jp)  # ‖J⁻¹‖ ≈ ‖J⁺‖ (= ‖J⁻ᵀ‖ in the Frobenius norm)
     n_xr = _norm(xr_dot)

@@ -499,24 +499,9 @@ def lane_kernel(
     u = np.zeros(nt)
     phi = np.zeros(4)
     if cfg[C_CTRL] == 0.0:
+        limited = aw[3] != 0.0  # the safety layer clipped the last step's torque
         tau_cmd = adaptive_torque(
-            P,
-            K,
-            t,
-            dt,
-            J,
-            Jdot,
-            q,
-            qd,
-            q_home,
-            z,
-            xr_dot,
-            xr_ddot,
-            f_ctrl,
-            theta,
-            u,
-            phi,
-            aw[3] != 0.0,
+            P, K, t, dt, J, Jdot, q, qd, q_home, z, xr_dot, xr_ddot, f_ctrl, theta, u, phi, limited
         )
     else:
         tau_cmd = model_based_torque(
@@ -537,9 +522,9 @@ def lane_kernel(
             u,
         )
     # -- safety layer ---------------------------------------------------------------------------
-    clipped = safety_step(tau_cmd, q, qd, lims[0], lims[1], lims[2], lims[3], cfg[C_RATE], saf, tau)
-    aw[3] = 1.0 if (clipped & (FLAG_SATURATED | FLAG_RATE_LIMITED)) != 0 else 0.0
-    flags |= clipped
+    acted = safety_step(tau_cmd, q, qd, lims[0], lims[1], lims[2], lims[3], cfg[C_RATE], saf, tau)
+    aw[3] = 1.0 if (acted & (FLAG_SATURATED | FLAG_RATE_LIMITED)) != 0 else 0.0
+    flags |= acted
     # -- telemetry row, written field by field from the layout (telemetry_layout.FIELDS) --------
     row = rows[k]
     row[cols[F_T]] = t

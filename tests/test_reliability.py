@@ -174,11 +174,12 @@ def test_an_arm_overpowered_by_a_stiff_human_comes_back(teaching: bool, directio
     limb pulls with its 140 N cap, more than the wrist joints can resist. When the handle
     comes back the arm must follow it home and hold still there. (With the torque clipped
     joint by joint it folded about the wrist and stayed pinned 0.26 m (free) or 0.58 m
-    (teaching mode) from home, the human pulling with 140 N. With the robust term's gain
-    bounded at 100 N·s/m instead of 50, after the yanks along -z, +z and the diagonal
-    (free) the arm stayed in a saturated 2 Hz cycle about the hand, the wrist pitching
-    ±0.4 rad at its 12 N·m limit and the joints past their speed limits: torque variation
-    about 1100 N·m/s in the fixed lane, and in the robust lane after the diagonal one.)"""
+    (teaching mode) from home, the human pulling with 140 N. Without the lower bound on the
+    robust term's gain after a clipped step (controller.clipped_gain_max: 100 N·s/m instead
+    of 40), after the yanks along -z, +z and the diagonal (free) the arm stayed in a
+    saturated 2 Hz cycle about the hand, the wrist pitching ±0.4 rad at its 12 N·m limit
+    and the joints past their speed limits: torque variation about 1100 N·m/s in the fixed
+    lane, and in the robust lane after the diagonal one.)"""
     d = np.asarray(YANKS[direction])
     s = LiveSession("panda")
     s.update_params({"teaching_mode": teaching, "G_H": 5000.0, "C_H": 200.0})
