@@ -89,6 +89,18 @@ def frame_points(robot: str) -> np.ndarray:
     return np.array([[(lo, hi)[i >> k & 1][k] for k in range(3)] for i in range(8)])
 
 
+def _light(scene: Any) -> None:
+    """Light the scene without an environment map. viser's default image-based lighting
+    prefilters its HDRI on the GPU when the first lit mesh appears; in a browser without
+    a GPU (software WebGL, SwiftShader) that was one GPU task of 8-11 s that froze the
+    page and held back the 3D view's labels (measured in headless Chromium 156, December
+    2026). A hemisphere light with viser's default lights looks the same here."""
+    scene.configure_environment_map(hdri=None)
+    scene.add_light_hemisphere(
+        "/lights/sky", sky_color=(255, 255, 255), ground_color=(110, 110, 120), intensity=2.0
+    )
+
+
 def camera_for(robot: str, fov_v: float, aspect: float) -> tuple[np.ndarray, np.ndarray]:
     """``(position, look_at)`` framing both arms of ``robot`` on a canvas of ``aspect``."""
     return frame(frame_points(robot), np.asarray(VIEW_DIRECTION[robot]), fov_v, aspect)
@@ -445,6 +457,7 @@ class DemoView:
         self._ours: dict[int, list[np.ndarray]] = {}
         server.on_client_disconnect(self._client_left)
         server.scene.set_up_direction("+z")
+        _light(server.scene)
         server.scene.add_grid(
             "/floor",
             width=4.0,
