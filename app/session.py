@@ -532,6 +532,7 @@ class LiveSession(TelemetryReader):
                 rows[:, sl["f"]],
                 rows[:, sl["flags"]].ravel(),
                 leash or 0.0,
+                rows[:, sl["x_Hd"]],
             )
         shown = self._shown_ticks()
         overspeed = {

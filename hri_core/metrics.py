@@ -273,6 +273,7 @@ def stability(m: dict[str, Any], ref: dict[str, Any] | None) -> dict[str, Any]:
 
 
 RATE_LIMITED_SHARE_WARN = 0.25  # [-] share of a second's steps at the torque-rate limit
+HANDLE_STILL = 0.01  # [m or rad] handle travel (peak to peak) in a window held still
 
 
 class LiveWindow(NamedTuple):
@@ -286,6 +287,7 @@ class LiveWindow(NamedTuple):
     f: np.ndarray  # (T, nh) [N or N·m]
     flags: np.ndarray  # (T,) safety.FLAG_* bits per step
     leash: float  # [m or rad]; 0: none
+    x_Hd: np.ndarray  # (T, nh) [m or rad] the handle: the human's intended position
 
 
 def live_warnings(
@@ -297,10 +299,16 @@ def live_warnings(
 ) -> list[str]:
     """Warnings for a live view from the last second of each lane (``lanes[slot]``):
 
-    - **oscillates**: the torque total variation per second exceeds
-      :data:`CHATTER_TV_RATIO` × that of the first lane shown with the fixed rest policy,
-      and 1 N·m/s (the chatter criterion of :func:`stability`); without a fixed-rest lane
-      on screen there is no reference and no such warning;
+    - **oscillates**: the handle was held (it travelled at most :data:`HANDLE_STILL`
+      in the window, the tail of its smoothing after a move included) and the torque
+      total variation per second exceeds :data:`CHATTER_TV_RATIO` × that of the first
+      lane shown with the fixed rest policy, and 1 N·m/s (the chatter criterion of
+      :func:`stability`); without a fixed-rest lane on screen there is no reference and
+      no such warning. While the handle moves, a lane that follows the hand varies its
+      torque more than one that stays put: a drag that a slow browser sent as 3 steps
+      per second made the robust lane's torque vary 4-6x the fixed lane's, each step
+      answered by one swing, which is no oscillation. A lane that oscillates keeps on
+      once the hand stops;
     - **rate limit**: on more than :data:`RATE_LIMITED_SHARE_WARN` of the steps the safety
       layer held the torque to its rate limit: a controller that chatters or cycles
       against its actuator, whatever the other lanes do (the fixed lane too);
@@ -317,7 +325,9 @@ def live_warnings(
         tv[slot] = float(np.abs(np.diff(w.tau, axis=0)).sum() / span) if w.tau.shape[0] > 1 else 0.0
     ref_slot = next((slot for slot, w in lanes.items() if w.rest == "fixed"), None)
     for slot, w in lanes.items():
-        if ref_slot is not None and slot != ref_slot:
+        x_Hd = w.x_Hd[np.isfinite(w.x_Hd).all(axis=1)]
+        still = x_Hd.shape[0] > 0 and float(np.ptp(x_Hd, axis=0).max()) <= HANDLE_STILL
+        if ref_slot is not None and slot != ref_slot and still:
             ref = tv[ref_slot]
             if tv[slot] > max(CHATTER_TV_RATIO * ref, 1.0):
                 times = tv[slot] / max(ref, 1e-9)

@@ -173,6 +173,36 @@ def test_live_view_warns_when_a_lane_oscillates_or_winds_up() -> None:
     assert s.latest()["warnings"] == []
 
 
+def test_a_drag_sent_in_steps_is_not_called_an_oscillation() -> None:
+    """A browser without a GPU sends a drag as a few handle steps per second; the robust
+    lane answers each step with one torque swing and its torque varies several times the
+    fixed lane's, which stays put. That is following, not oscillating: the warning waits
+    until the handle is held still (metrics.live_warnings), and a lane that truly chatters
+    keeps on then (the test above)."""
+    from app.session import LiveSession
+
+    s = LiveSession("panda")
+    home = np.asarray(s.home, dtype=float)
+    for _ in range(1000):
+        s.tick()
+    seen: set[str] = set()
+    per_step = round(1.0 / (3.0 * s.dt))  # [ticks] 3 handle updates per second
+    for k in range(4000):
+        if k % per_step == 0:
+            y = 0.15 * np.sin(2 * np.pi * 0.25 * k * s.dt)  # [m] a slow side-to-side drag
+            s.set_handle(home + np.array([0.0, y, 0.0]), source="browser", hold=True)
+        s.tick()
+        if k >= 1000 and k % 100 == 0:
+            seen.update(s.latest()["warnings"])
+    assert seen == set(), seen
+    last = np.arange(s.tick_count - 3000, s.tick_count) % s.capacity  # the drag's last 3 s
+    tv = {}
+    for name, lane in s.lanes.items():
+        tau = lane.rows[last][:, lane.layout.slices()["tau"]]
+        tv[name] = float(np.abs(np.diff(tau, axis=0)).sum())
+    assert tv["intent"] > 3.0 * tv["fixed"]  # the criterion alone would have fired
+
+
 def test_a_lane_held_at_its_torque_rate_limit_is_warned_of_even_the_fixed_one() -> None:
     """The rate-limit warning needs no reference lane: a fixed lane whose torque the safety
     layer held at its rate limit on more than RATE_LIMITED_SHARE_WARN of the last second
@@ -188,7 +218,8 @@ def test_a_lane_held_at_its_torque_rate_limit_is_warned_of_even_the_fixed_one() 
         flags = np.zeros(T)
         flags[: round(share * T)] = FLAG_RATE_LIMITED | FLAG_SATURATED
         tau = np.zeros((T, 7))
-        return LiveWindow(name, rest, tau, still, np.full((T, 1), np.nan), still, flags, 0.0)
+        nan = np.full((T, 1), np.nan)
+        return LiveWindow(name, rest, tau, still, nan, still, flags, 0.0, still)
 
     def named(share_fixed: float, share_robust: float) -> list[str]:
         lanes = {
