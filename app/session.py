@@ -25,7 +25,7 @@ import numpy as np
 from hri_core.errors import ConfigError
 from hri_core.impedance import ImpedanceParams
 from hri_core.lane import Lane
-from hri_core.metrics import LiveWindow, live_warnings
+from hri_core.metrics import OSCILLATION_HOLD_S, LiveWindow, live_warnings
 from hri_core.plants.base import PlantInfo
 from hri_core.run import axis_names
 from hri_core.safety import FLAG_OVERSPEED, FLAG_STALE_INPUT, flag_names
@@ -518,6 +518,8 @@ class LiveSession(TelemetryReader):
         if n < 2:
             return []
         idx = np.arange(self.tick_count - n, self.tick_count) % self.capacity
+        n_hold = min(self.tick_count, round(OSCILLATION_HOLD_S / self.dt), self.capacity)
+        hold = np.arange(self.tick_count - n_hold, self.tick_count) % self.capacity
         lanes = {}
         for name, lane in self.lanes.items():
             sl = lane.layout.slices()
@@ -532,7 +534,7 @@ class LiveSession(TelemetryReader):
                 rows[:, sl["f"]],
                 rows[:, sl["flags"]].ravel(),
                 leash or 0.0,
-                rows[:, sl["x_Hd"]],
+                lane.rows[hold][:, sl["x_Hd"]],
             )
         shown = self._shown_ticks()
         overspeed = {

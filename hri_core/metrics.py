@@ -273,7 +273,8 @@ def stability(m: dict[str, Any], ref: dict[str, Any] | None) -> dict[str, Any]:
 
 
 RATE_LIMITED_SHARE_WARN = 0.25  # [-] share of a second's steps at the torque-rate limit
-HANDLE_STILL = 0.01  # [m or rad] handle travel (peak to peak) in a window held still
+HANDLE_STILL = 0.01  # [m or rad] handle travel (peak to peak) of a handle held still
+OSCILLATION_HOLD_S = 3.0  # [s] held this long (the last second included) before "oscillates"
 
 
 class LiveWindow(NamedTuple):
@@ -287,7 +288,7 @@ class LiveWindow(NamedTuple):
     f: np.ndarray  # (T, nh) [N or N·m]
     flags: np.ndarray  # (T,) safety.FLAG_* bits per step
     leash: float  # [m or rad]; 0: none
-    x_Hd: np.ndarray  # (T, nh) [m or rad] the handle: the human's intended position
+    x_Hd: np.ndarray  # (H, nh) [m or rad] the handle over the last OSCILLATION_HOLD_S
 
 
 def live_warnings(
@@ -299,16 +300,17 @@ def live_warnings(
 ) -> list[str]:
     """Warnings for a live view from the last second of each lane (``lanes[slot]``):
 
-    - **oscillates**: the handle was held (it travelled at most :data:`HANDLE_STILL`
-      in the window, the tail of its smoothing after a move included) and the torque
-      total variation per second exceeds :data:`CHATTER_TV_RATIO` × that of the first
-      lane shown with the fixed rest policy, and 1 N·m/s (the chatter criterion of
-      :func:`stability`); without a fixed-rest lane on screen there is no reference and
-      no such warning. While the handle moves, a lane that follows the hand varies its
+    - **oscillates**: the handle has been held for :data:`OSCILLATION_HOLD_S` (it
+      travelled at most :data:`HANDLE_STILL`, the tail of its smoothing after a move
+      included) and the torque total variation per second exceeds
+      :data:`CHATTER_TV_RATIO` × that of the first lane shown with the fixed rest policy,
+      and 1 N·m/s (the chatter criterion of :func:`stability`); without a fixed-rest lane
+      on screen there is no reference and no such warning. While the hand moves, and
+      while an arm settles after it stopped, a lane that follows the hand varies its
       torque more than one that stays put: a drag that a slow browser sent as 3 steps
-      per second made the robust lane's torque vary 4-6x the fixed lane's, each step
-      answered by one swing, which is no oscillation. A lane that oscillates keeps on
-      once the hand stops;
+      per second made the robust lane's torque vary 4-6x the fixed lane's, one swing per
+      step, and for 1-2 s after a 0.35 m drag stopped it varied up to 123x the settled
+      fixed lane's. Neither is an oscillation; a lane that oscillates keeps on;
     - **rate limit**: on more than :data:`RATE_LIMITED_SHARE_WARN` of the steps the safety
       layer held the torque to its rate limit: a controller that chatters or cycles
       against its actuator, whatever the other lanes do (the fixed lane too);
@@ -326,7 +328,8 @@ def live_warnings(
     ref_slot = next((slot for slot, w in lanes.items() if w.rest == "fixed"), None)
     for slot, w in lanes.items():
         x_Hd = w.x_Hd[np.isfinite(w.x_Hd).all(axis=1)]
-        still = x_Hd.shape[0] > 0 and float(np.ptp(x_Hd, axis=0).max()) <= HANDLE_STILL
+        held = x_Hd.shape[0] * dt >= OSCILLATION_HOLD_S - 0.5 * dt
+        still = held and float(np.ptp(x_Hd, axis=0).max()) <= HANDLE_STILL
         if ref_slot is not None and slot != ref_slot and still:
             ref = tv[ref_slot]
             if tv[slot] > max(CHATTER_TV_RATIO * ref, 1.0):

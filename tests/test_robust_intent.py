@@ -153,7 +153,7 @@ def test_live_view_warns_when_a_lane_oscillates_or_winds_up() -> None:
     s = LiveSession("wrist")
     s.update_params({"right_lane": "intent", "G_H": 30.0, "C_H": 0.6, "ramp_s": 0.0})
     s.set_handle([0.3])
-    for _ in range(2000):
+    for _ in range(4000):  # held for OSCILLATION_HOLD_S after the handle settled
         s.tick()
     warnings = s.latest()["warnings"]
     assert any("intent lane oscillates" in w for w in warnings), warnings
@@ -161,14 +161,14 @@ def test_live_view_warns_when_a_lane_oscillates_or_winds_up() -> None:
     # the arms swapped: the fixed-rest lane is the reference wherever it is shown
     s.update_params({"left_lane": "intent", "right_lane": "fixed"})
     s.set_handle([0.3])
-    for _ in range(2000):
+    for _ in range(4000):  # held for OSCILLATION_HOLD_S after the handle settled
         s.tick()
     warnings = s.latest()["warnings"]
     assert any("intent lane oscillates" in w for w in warnings), warnings
     assert not any(w.startswith("fixed lane") for w in warnings), warnings
     s.update_params({"left_lane": "fixed", "right_lane": "intent_robust"})
     s.set_handle([0.3])
-    for _ in range(2000):
+    for _ in range(4000):  # held for OSCILLATION_HOLD_S after the handle settled
         s.tick()
     assert s.latest()["warnings"] == []
 
@@ -176,9 +176,10 @@ def test_live_view_warns_when_a_lane_oscillates_or_winds_up() -> None:
 def test_a_drag_sent_in_steps_is_not_called_an_oscillation() -> None:
     """A browser without a GPU sends a drag as a few handle steps per second; the robust
     lane answers each step with one torque swing and its torque varies several times the
-    fixed lane's, which stays put. That is following, not oscillating: the warning waits
-    until the handle is held still (metrics.live_warnings), and a lane that truly chatters
-    keeps on then (the test above)."""
+    fixed lane's, which stays put; after the hand stops, the robust arm settles. That is
+    following, not oscillating: the warning waits until the handle has been held for
+    OSCILLATION_HOLD_S (metrics.live_warnings), and a lane that truly chatters keeps on
+    then (the test above)."""
     from app.session import LiveSession
 
     s = LiveSession("panda")
@@ -194,8 +195,15 @@ def test_a_drag_sent_in_steps_is_not_called_an_oscillation() -> None:
         s.tick()
         if k >= 1000 and k % 100 == 0:
             seen.update(s.latest()["warnings"])
-    assert seen == set(), seen
     last = np.arange(s.tick_count - 3000, s.tick_count) % s.capacity  # the drag's last 3 s
+    held = s.handle.copy()
+    for k in range(5000):  # then the hand stops and holds while the arms settle
+        if k % 100 == 0:
+            s.set_handle(held, source="browser", hold=True)
+        s.tick()
+        if k % 100 == 0:
+            seen.update(s.latest()["warnings"])
+    assert seen == set(), seen
     tv = {}
     for name, lane in s.lanes.items():
         tau = lane.rows[last][:, lane.layout.slices()["tau"]]
