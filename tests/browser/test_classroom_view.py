@@ -31,9 +31,10 @@ def test_each_student_gets_own_arms_and_a_full_room_says_so(
     page = new_page(1600, 900)
     page.goto(classroom_server.view)
     wait_for_view(page, "Fixed-rest impedance", "Robust intention estimation", settle_ms=5000)
-    # the screenshot before the second seat starts: with both seats' physics, this page
-    # and the server on two cores, the first screenshot of the page took 69 s and 231 s on an
-    # idle machine here (Playwright waits for a rendered frame) and over 180 s in CI
+    # the screenshot before the second seat starts (Playwright waits for a rendered frame).
+    # Until the view dropped viser's environment map (app.scene._light), prefiltering it
+    # froze a software-rendered page for 8-11 s after the seat's arms arrived, and the
+    # first view or screenshot took 69-231 s on an idle machine here and over 180 s in CI
     page.screenshot(path=str(artifacts / "classroom_seat.png"), timeout=SEATED_TIMEOUT_MS)
     other = ViserClient(f"ws://127.0.0.1:{classroom_server.port}")
     try:
