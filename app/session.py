@@ -512,14 +512,17 @@ class LiveSession(TelemetryReader):
             return out
 
     def _warnings(self) -> list[str]:
-        """Oscillation and windup warnings over the last second, overspeed events of the
-        last :data:`OVERSPEED_SHOWN_S` (metrics.live_warnings)."""
+        """Oscillation and windup warnings over the last second (with the intention over
+        the last OSCILLATION_HOLD_S), overspeed events of the last
+        :data:`OVERSPEED_SHOWN_S` (metrics.live_warnings)."""
         n = min(self.tick_count, round(1.0 / self.dt), self.capacity)
         if n < 2:
             return []
         idx = np.arange(self.tick_count - n, self.tick_count) % self.capacity
         n_hold = min(self.tick_count, round(OSCILLATION_HOLD_S / self.dt), self.capacity)
         hold = np.arange(self.tick_count - n_hold, self.tick_count) % self.capacity
+        first = next(iter(self.lanes.values()))  # every lane steps with the same x_Hd
+        x_Hd = first.rows[hold][:, first.layout.slices()["x_Hd"]]
         lanes = {}
         for name, lane in self.lanes.items():
             sl = lane.layout.slices()
@@ -534,7 +537,6 @@ class LiveSession(TelemetryReader):
                 rows[:, sl["f"]],
                 rows[:, sl["flags"]].ravel(),
                 leash or 0.0,
-                lane.rows[hold][:, sl["x_Hd"]],
             )
         shown = self._shown_ticks()
         overspeed = {
@@ -544,7 +546,7 @@ class LiveSession(TelemetryReader):
         }
         windup = 0.5 if self.robot == "panda" else 1.0  # [m] / [rad] far beyond any reach
         unit = f"{self.info.position_unit}/s"
-        return live_warnings(lanes, self.dt, windup, overspeed, unit)
+        return live_warnings(lanes, x_Hd, self.dt, windup, overspeed, unit)
 
     def ramping(self) -> list[str]:
         """Names of the parameters being ramped in right now."""

@@ -38,6 +38,12 @@ HOLD_SETTLE_S = 0.5  # [s] a hold counts once the intention has been still this 
 HOLD_STILL_SPEED = 1e-4  # [m/s or rad/s] the intention's speed below which it is still
 
 
+def still_steps(x_Hd: np.ndarray, dt: float) -> np.ndarray:
+    """(T - 1,) bools: the intention ``x_Hd: (T, n)`` moved slower than
+    :data:`HOLD_STILL_SPEED` over each step of ``dt: [s]``."""
+    return np.linalg.norm(np.diff(x_Hd, axis=0), axis=1) < HOLD_STILL_SPEED * dt
+
+
 def hold_speed_rms(t: np.ndarray, x_Hd: np.ndarray, xd: np.ndarray) -> float | None:
     """RMS handle speed [m/s or rad/s] while the human's intention has been still for at
     least :data:`HOLD_SETTLE_S` (speed below :data:`HOLD_STILL_SPEED`): what the arm does
@@ -47,7 +53,7 @@ def hold_speed_rms(t: np.ndarray, x_Hd: np.ndarray, xd: np.ndarray) -> float | N
     if t.size < 2:
         return None
     dt = float(np.median(np.diff(t)))
-    still = np.linalg.norm(np.diff(x_Hd, axis=0), axis=1) < HOLD_STILL_SPEED * dt
+    still = still_steps(x_Hd, dt)
     need = round(HOLD_SETTLE_S / dt)
     k = np.arange(still.size)
     # the length of the current still stretch at each step: steps since the last motion
@@ -273,8 +279,7 @@ def stability(m: dict[str, Any], ref: dict[str, Any] | None) -> dict[str, Any]:
 
 
 RATE_LIMITED_SHARE_WARN = 0.25  # [-] share of a second's steps at the torque-rate limit
-HANDLE_STILL = 0.01  # [m or rad] handle travel (peak to peak) of a handle held still
-OSCILLATION_HOLD_S = 3.0  # [s] held this long (the last second included) before "oscillates"
+OSCILLATION_HOLD_S = 3.0  # [s] the intention still this long before a lane "oscillates"
 
 
 class LiveWindow(NamedTuple):
@@ -288,21 +293,22 @@ class LiveWindow(NamedTuple):
     f: np.ndarray  # (T, nh) [N or N·m]
     flags: np.ndarray  # (T,) safety.FLAG_* bits per step
     leash: float  # [m or rad]; 0: none
-    x_Hd: np.ndarray  # (H, nh) [m or rad] the handle over the last OSCILLATION_HOLD_S
 
 
 def live_warnings(
     lanes: dict[str, LiveWindow],
+    x_Hd: np.ndarray,
     dt: float,
     windup_distance: float,
     overspeed: dict[str, float] | None = None,
     speed_unit: str = "m/s",
 ) -> list[str]:
-    """Warnings for a live view from the last second of each lane (``lanes[slot]``):
+    """Warnings for a live view from the last second of each lane (``lanes[slot]``) and
+    the human's intention ``x_Hd: (H, nh)`` [m or rad] over the last
+    :data:`OSCILLATION_HOLD_S` (the same for every lane):
 
-    - **oscillates**: the handle has been held for :data:`OSCILLATION_HOLD_S` (it
-      travelled at most :data:`HANDLE_STILL`, the tail of its smoothing after a move
-      included) and the torque total variation per second exceeds
+    - **oscillates**: the intention has been still (:func:`still_steps`) for
+      :data:`OSCILLATION_HOLD_S` and the torque total variation per second exceeds
       :data:`CHATTER_TV_RATIO` × that of the first lane shown with the fixed rest policy,
       and 1 N·m/s (the chatter criterion of :func:`stability`); without a fixed-rest lane
       on screen there is no reference and no such warning. While the hand moves, and
@@ -326,11 +332,10 @@ def live_warnings(
         span = max((w.tau.shape[0] - 1) * dt, dt)
         tv[slot] = float(np.abs(np.diff(w.tau, axis=0)).sum() / span) if w.tau.shape[0] > 1 else 0.0
     ref_slot = next((slot for slot, w in lanes.items() if w.rest == "fixed"), None)
+    long_enough = x_Hd.shape[0] * dt >= OSCILLATION_HOLD_S - 0.5 * dt
+    held = long_enough and bool(still_steps(x_Hd, dt).all())
     for slot, w in lanes.items():
-        x_Hd = w.x_Hd[np.isfinite(w.x_Hd).all(axis=1)]
-        held = x_Hd.shape[0] * dt >= OSCILLATION_HOLD_S - 0.5 * dt
-        still = held and float(np.ptp(x_Hd, axis=0).max()) <= HANDLE_STILL
-        if ref_slot is not None and slot != ref_slot and still:
+        if ref_slot is not None and slot != ref_slot and held:
             ref = tv[ref_slot]
             if tv[slot] > max(CHATTER_TV_RATIO * ref, 1.0):
                 times = tv[slot] / max(ref, 1e-9)

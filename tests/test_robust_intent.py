@@ -153,7 +153,7 @@ def test_live_view_warns_when_a_lane_oscillates_or_winds_up() -> None:
     s = LiveSession("wrist")
     s.update_params({"right_lane": "intent", "G_H": 30.0, "C_H": 0.6, "ramp_s": 0.0})
     s.set_handle([0.3])
-    for _ in range(4000):  # held for OSCILLATION_HOLD_S after the handle settled
+    for _ in range(5000):  # the handle settles (~1.6 s), then OSCILLATION_HOLD_S held
         s.tick()
     warnings = s.latest()["warnings"]
     assert any("intent lane oscillates" in w for w in warnings), warnings
@@ -161,14 +161,14 @@ def test_live_view_warns_when_a_lane_oscillates_or_winds_up() -> None:
     # the arms swapped: the fixed-rest lane is the reference wherever it is shown
     s.update_params({"left_lane": "intent", "right_lane": "fixed"})
     s.set_handle([0.3])
-    for _ in range(4000):  # held for OSCILLATION_HOLD_S after the handle settled
+    for _ in range(5000):  # the handle settles (~1.6 s), then OSCILLATION_HOLD_S held
         s.tick()
     warnings = s.latest()["warnings"]
     assert any("intent lane oscillates" in w for w in warnings), warnings
     assert not any(w.startswith("fixed lane") for w in warnings), warnings
     s.update_params({"left_lane": "fixed", "right_lane": "intent_robust"})
     s.set_handle([0.3])
-    for _ in range(4000):  # held for OSCILLATION_HOLD_S after the handle settled
+    for _ in range(5000):  # the handle settles (~1.6 s), then OSCILLATION_HOLD_S held
         s.tick()
     assert s.latest()["warnings"] == []
 
@@ -226,15 +226,14 @@ def test_a_lane_held_at_its_torque_rate_limit_is_warned_of_even_the_fixed_one() 
         flags = np.zeros(T)
         flags[: round(share * T)] = FLAG_RATE_LIMITED | FLAG_SATURATED
         tau = np.zeros((T, 7))
-        nan = np.full((T, 1), np.nan)
-        return LiveWindow(name, rest, tau, still, nan, still, flags, 0.0, still)
+        return LiveWindow(name, rest, tau, still, np.full((T, 1), np.nan), still, flags, 0.0)
 
     def named(share_fixed: float, share_robust: float) -> list[str]:
         lanes = {
             "fixed": window("fixed", "fixed", share_fixed),
             "intent": window("intent_robust", "intent_robust", share_robust),
         }
-        return [w.split(" ")[0] for w in live_warnings(lanes, 0.001, 0.5)]
+        return [w.split(" ")[0] for w in live_warnings(lanes, still, 0.001, 0.5)]
 
     assert named(0.6, 0.0) == ["fixed"]
     assert named(0.6, 0.6) == ["fixed", "intent_robust"]
