@@ -522,7 +522,7 @@ class LiveSession(TelemetryReader):
         n_hold = min(self.tick_count, round(OSCILLATION_HOLD_S / self.dt), self.capacity)
         hold = np.arange(self.tick_count - n_hold, self.tick_count) % self.capacity
         first = next(iter(self.lanes.values()))  # every lane steps with the same x_Hd
-        x_Hd = first.rows[hold][:, first.layout.slices()["x_Hd"]]
+        x_Hd = first.rows[hold, first.layout.slices()["x_Hd"]]  # only these columns
         lanes = {}
         for name, lane in self.lanes.items():
             sl = lane.layout.slices()
