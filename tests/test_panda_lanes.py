@@ -22,11 +22,10 @@ PANDA = [
 HARD = [SCENARIOS / f"{n}.toml" for n in ("panda_heavy_hand", "panda_noisy_sensor")]
 
 
-# peak-force ratio the robust lane must keep: a quarter, but a third with Franka's ~1 N of
-# sensor noise, which a light rest point passes on to the human (measured 0.316 as
-# shipped, 0.29 with the inner loop's filter at 20 Hz, 0.165 at mass ratio 1 with one
-# 20 Hz filter; docs/robust_intent.md, 5)
-PEAK_RATIO = {"panda_noisy_sensor": 1 / 3}
+# peak-force ratio the robust lane must keep: a quarter, Franka's ~1 N of sensor noise
+# included (panda_noisy_sensor measured 0.202; 0.316 with the oscillation guard's floor at
+# 0.01 m/s, where the guard fired on that noise; docs/robust_intent.md, 3 and 5)
+PEAK_RATIO: dict[str, float] = {}
 
 
 @pytest.mark.parametrize("path", PANDA + HARD, ids=lambda p: p.stem)
@@ -38,6 +37,7 @@ def test_robust_lane_needs_less_force_and_limits_hold(path) -> None:  # type: ig
     assert rob["sim_warnings"] == 0
     assert rob["tau_step_fraction_of_rate_limit"] <= 1.0 + 1e-9
     assert not rob["flags"], rob["flags"]
+    assert rob["stability"]["stable"], rob["stability"]  # issue #11's criterion
 
 
 def test_robust_lane_out_of_reach_stays_within_limits() -> None:
@@ -45,6 +45,10 @@ def test_robust_lane_out_of_reach_stays_within_limits() -> None:
     fixed, rob = s["lanes"]["fixed"], s["lanes"]["intent_robust"]
     assert rob["peak_abs_force"] < fixed["peak_abs_force"]
     assert set(rob["flags"]) <= {"workspace_clamp"}, rob["flags"]
+    # issue #11's criterion (torque variation <= 3x the fixed lane's): the oscillation
+    # guard's velocity floor moves it here (2.25x at 0.01 m/s, 2.61x at 0.02, 3.18x at
+    # 0.03; docs/robust_intent.md, 3)
+    assert rob["stability"]["stable"], rob["stability"]
 
 
 @pytest.mark.parametrize("path", PANDA, ids=lambda p: p.stem)

@@ -17,8 +17,8 @@ from .helpers import REPO
 N_SUBJECTS = 20
 # median peak-force and work ratios the robust lane must keep: issue #11's targets (0.15)
 # on the wrist, where the full population meets both (0.091 and 0.054 over 300 subjects,
-# 0.062 and 0.048 over these 20), and for the Panda's work (0.083 over 300, 0.101 over
-# these 20); the Panda's peak ratio misses the target (0.167 over 300, 0.174 over these
+# 0.062 and 0.048 over these 20), and for the Panda's work (0.084 over 300, 0.101 over
+# these 20); the Panda's peak ratio misses the target (0.169 over 300, 0.174 over these
 # 20, docs/robust_intent.md, 5), so a regression guard above the measured level
 LIMITS = {"wrist": (0.15, 0.15), "panda": (0.20, 0.15)}
 
