@@ -25,14 +25,14 @@ HARD = [SCENARIOS / f"{n}.toml" for n in ("panda_heavy_hand", "panda_noisy_senso
 # peak-force ratio the robust lane must keep: a quarter, Franka's ~1 N of sensor noise
 # included (panda_noisy_sensor measured 0.202; 0.316 with the oscillation guard's floor at
 # 0.01 m/s, where the guard fired on that noise; docs/robust_intent.md, 3 and 5)
-PEAK_RATIO: dict[str, float] = {}
+PEAK_RATIO = 1 / 4
 
 
 @pytest.mark.parametrize("path", PANDA + HARD, ids=lambda p: p.stem)
 def test_robust_lane_needs_less_force_and_limits_hold(path) -> None:  # type: ignore[no-untyped-def]
     s = run_scenario(load_scenario(path), lanes=["fixed", "intent_robust"]).summary()
     fixed, rob = s["lanes"]["fixed"], s["lanes"]["intent_robust"]
-    assert rob["peak_abs_force"] <= fixed["peak_abs_force"] * PEAK_RATIO.get(path.stem, 1 / 4)
+    assert rob["peak_abs_force"] <= fixed["peak_abs_force"] * PEAK_RATIO
     assert rob["human_work"] <= fixed["human_work"] / 4
     assert rob["sim_warnings"] == 0
     assert rob["tau_step_fraction_of_rate_limit"] <= 1.0 + 1e-9
