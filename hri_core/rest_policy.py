@@ -56,7 +56,10 @@ RP_GAIN, RP_TARE_N = 15, 16
 RP_VA_ACC, RP_VA_DEC, RP_VA_LO, RP_VA_HI, RP_VA_K, RP_VA_RATE = range(17, 23)
 RP_BRAKE_RATE, RP_BRAKE_GAIN, RP_FADE0, RP_FADE1, RP_BRAKE_V, RP_BRAKE_T = range(23, 29)
 RP_ALP = 29  # the admittance's force filter coefficient (RP_FLP: the inner loop's)
-N_RP = 30
+RP_RING_V, RP_RING_TLO, RP_RING_THI, RP_RING_K, RP_RING_LP = range(30, 35)
+# the band damper: [-] × C_d, its corner [rad/s], its engagement's rise and fall times [s]
+RP_BAND_C, RP_BAND_W, RP_BAND_ON, RP_BAND_OFF = range(35, 39)
+N_RP = 39
 # Rows of the policy's state array ``state`` (N_STATE, nh).
 S_HP1, S_HP2, S_VPREV, S_PBAND, S_PALL, S_FLP, S_TARE, S_TARE_N = range(8)
 # S_DAMP: the target damping this step over the nominal C_d, minus 1 (0: unchanged); the
@@ -69,7 +72,15 @@ S_BRAKE, S_BRAKE_ON = 10, 11
 # S_FADM: the force the admittance integrates; S_XRDD: the fed-forward ẍ_r, low-passed at
 # force_cutoff_hz by the lane kernel
 S_FADM, S_XRDD = 12, 13
-N_STATE = 14
+# the ring detector (AssistParams): the sign of the last excursion of the handle's
+# high-passed velocity beyond ±ring_speed (0: none yet), the time since it changed [s],
+# how many changes in a row came within the ring band's half-periods, and the velocity's
+# low-pass (the high-pass is the velocity minus it)
+S_RING_S, S_RING_T, S_RING_K, S_RING_LP = 14, 15, 16, 17
+# S_BAND_U, S_BAND_E: the velocity of the band damper's floating mass and the damper's
+# engagement in [0, 1] (AssistParams)
+S_BAND_U, S_BAND_E = 18, 19
+N_STATE = 20
 
 
 @dataclass(frozen=True)
@@ -114,6 +125,22 @@ class AssistParams:
       ``brake_time: [s]``, so that it cannot switch at the rate of a stiff human's
       force. Added damping only dissipates, so passivity holds for any brake
       (docs/robust_intent.md, 2). ``brake_rate`` 0 switches it off.
+    - band damper (off by default): a damper of ``band_damping_ratio: [-]`` × C_d between
+      the rest point and a floating virtual mass of e C_b/ω_b, ω_b = 2π
+      ``band_damping_hz: [Hz]``. Engaged (e = 1) its impedance C_b s/(s + ω_b) is
+      positive real: it damps the rest point's motion above ω_b, where a human's
+      delayed reflex acts as a negative damping, and costs slow motion little more than
+      a mass C_b/ω_b. The engagement e in [0, 1] follows a ring detector: the handle's
+      velocity on an axis, high-passed (first order) at ``ring_highpass_hz: [Hz]``,
+      counts as reversed when it crosses from beyond +``ring_speed: [m/s or rad/s]``
+      to beyond -ring_speed or back; ``ring_reversals: [-]`` reversals in a row, each
+      within a half-period of the ``ring_band_hz: [Hz]`` (lo, hi) band, raise e to 1 in
+      ``band_attack_time: [s]``; without them e falls to 0 in ``band_release_time: [s]``.
+      A reach is one lobe, a hesitant reach lobes of one sign, a sinusoid below lo
+      reverses too slowly. ``ring_speed`` 0 keeps the damper engaged. Changing e never
+      adds energy (the floating mass keeps its momentum as it grows, its velocity as it
+      shrinks), so passivity holds for any e(t) (docs/robust_intent.md, 5). A ratio of 0
+      switches the damper off.
     - ``joint_speed_fade: [-]`` (start, end): as the fastest joint's measured speed rises
       from start to end × its limit, the force that pushes the rest point fades to 0, so
       the assist stops speeding the arm up before the safety layer's joint-speed damping
@@ -140,6 +167,14 @@ class AssistParams:
     brake_speed: float = 0.01
     brake_time: float = 0.2
     joint_speed_fade: tuple[float, float] = (0.5, 0.75)
+    band_damping_ratio: float = 0.0
+    band_damping_hz: float = 0.5
+    ring_speed: float = 0.01
+    ring_band_hz: tuple[float, float] = (1.25, 4.0)
+    ring_reversals: int = 2
+    ring_highpass_hz: float = 0.7
+    band_attack_time: float = 0.1
+    band_release_time: float = 10.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.mass_ratio) and self.mass_ratio > 0):
@@ -172,6 +207,36 @@ class AssistParams:
             raise ConfigError(f"must be > 0 [s], got {self.brake_time!r}", key="assist.brake_time")
         if not (math.isfinite(self.brake_gain) and self.brake_gain >= 0):
             raise ConfigError(f"must be >= 0, got {self.brake_gain!r}", key="assist.brake_gain")
+        if not (math.isfinite(self.band_damping_ratio) and self.band_damping_ratio >= 0):
+            raise ConfigError(
+                f"must be >= 0, got {self.band_damping_ratio!r}", key="assist.band_damping_ratio"
+            )
+        if not (math.isfinite(self.band_damping_hz) and self.band_damping_hz > 0):
+            raise ConfigError(
+                f"must be > 0 [Hz], got {self.band_damping_hz!r}", key="assist.band_damping_hz"
+            )
+        for key in ("band_attack_time", "band_release_time"):
+            val = getattr(self, key)
+            if not (math.isfinite(val) and val > 0):
+                raise ConfigError(f"must be > 0 [s], got {val!r}", key=f"assist.{key}")
+        if not (math.isfinite(self.ring_speed) and self.ring_speed >= 0):
+            raise ConfigError(
+                f"must be >= 0 [m/s or rad/s], got {self.ring_speed!r}", key="assist.ring_speed"
+            )
+        rlo, rhi = self.ring_band_hz
+        if not (math.isfinite(rlo) and math.isfinite(rhi) and 0 < rlo < rhi):
+            raise ConfigError(
+                f"needs 0 < lo < hi [Hz], got {self.ring_band_hz!r}", key="assist.ring_band_hz"
+            )
+        if not (math.isfinite(self.ring_highpass_hz) and self.ring_highpass_hz > 0):
+            raise ConfigError(
+                f"must be > 0 [Hz], got {self.ring_highpass_hz!r}", key="assist.ring_highpass_hz"
+            )
+        if not (isinstance(self.ring_reversals, int) and self.ring_reversals >= 1):
+            raise ConfigError(
+                f"must be an integer >= 1, got {self.ring_reversals!r}",
+                key="assist.ring_reversals",
+            )
         if not (math.isfinite(self.workspace_margin) and self.workspace_margin >= 0):
             raise ConfigError(
                 f"must be >= 0, got {self.workspace_margin!r}", key="assist.workspace_margin"
@@ -286,6 +351,15 @@ def pack_rest_params(
     p[RP_OSC_DOWN] = assist.gain_fall_time
     p[RP_OSC_UP] = assist.gain_recovery_time
     p[RP_OSC_VF] = assist.velocity_floor
+    p[RP_RING_V] = assist.ring_speed
+    p[RP_RING_TLO] = 0.5 / assist.ring_band_hz[1]  # [s] the band's shortest half-period
+    p[RP_RING_THI] = 0.5 / assist.ring_band_hz[0]  # [s] its longest
+    p[RP_RING_K] = assist.ring_reversals
+    p[RP_BAND_C] = assist.band_damping_ratio
+    p[RP_BAND_W] = 2.0 * math.pi * assist.band_damping_hz
+    p[RP_BAND_ON] = assist.band_attack_time
+    p[RP_BAND_OFF] = assist.band_release_time
+    p[RP_RING_LP] = SensorParams(cutoff_hz=assist.ring_highpass_hz).filter_coefficient(dt)
     p[RP_EDGE_DECEL] = assist.edge_deceleration
     p[RP_GAIN] = assist.gain_ratio
     p[RP_TARE_N] = round(assist.tare_s / dt)
@@ -316,6 +390,53 @@ def va_damping(
     s = a if v > 0.0 else (-a if v < 0.0 else 0.0)
     c = c0 - (accel_gain if s > 0.0 else decel_gain) * s
     return min(max(c, lo * c0), hi * c0)
+
+
+@kernel
+def band_damper_step(
+    c_b: float,  # [N·s/m or N·m·s/rad] the damper
+    m_full: float,  # [kg or kg·m²] the floating mass when engaged (C_b/ω_b)
+    e_old: float,  # [-] the engagement last step, in [0, 1]
+    e_new: float,  # [-] this step's
+    m_a: float,  # [kg or kg·m²] the rest point's mass M_a
+    dt: float,  # [s]
+    v: float,  # [m/s or rad/s] the rest point's velocity
+    u: float,  # [m/s or rad/s] the floating mass's
+) -> tuple[float, float]:
+    """One implicit step of the band damper (AssistParams); returns (v, u) after it.
+
+    The floating mass e m_full keeps its momentum as e grows and its velocity as e falls,
+    so a change of e never adds energy; the implicit damper step keeps the momentum of
+    the two masses and shrinks their relative velocity, so it only dissipates. With
+    e = 0 there is no floating mass: it moves with the rest point and stores nothing."""
+    if e_new <= 0.0:
+        return v, v
+    if e_new > e_old:
+        u *= e_old / e_new
+    m_b = e_new * m_full
+    w = (v - u) / (1.0 + dt * c_b * (1.0 / m_a + 1.0 / m_b))
+    return v - dt * c_b * w / m_a, u + dt * c_b * w / m_b
+
+
+@kernel
+def ring_detect(rp: np.ndarray, state: np.ndarray, i: int, xd: float, dt: float) -> bool:
+    """The band damper's ring detector on axis ``i`` (AssistParams), fed the handle's
+    velocity ``xd`` [m/s or rad/s]; updates its rows of ``state`` and returns whether
+    ring_reversals sign reversals in a row came within the ring band's half-periods."""
+    state[S_RING_LP, i] += rp[RP_RING_LP] * (xd - state[S_RING_LP, i])
+    v = xd - state[S_RING_LP, i]  # the high-passed velocity
+    sgn = 1.0 if v > rp[RP_RING_V] else (-1.0 if v < -rp[RP_RING_V] else 0.0)
+    state[S_RING_T, i] += dt
+    if sgn != 0.0 and sgn != state[S_RING_S, i]:
+        in_band = rp[RP_RING_TLO] <= state[S_RING_T, i] <= rp[RP_RING_THI]
+        state[S_RING_K, i] = (
+            state[S_RING_K, i] + 1.0 if state[S_RING_S, i] != 0.0 and in_band else 0.0
+        )
+        state[S_RING_S, i] = sgn
+        state[S_RING_T, i] = 0.0
+    elif state[S_RING_T, i] > rp[RP_RING_THI]:
+        state[S_RING_K, i] = 0.0  # no reversal within the band: no ring
+    return state[S_RING_K, i] >= rp[RP_RING_K]
 
 
 @kernel
@@ -487,6 +608,23 @@ def rest_step(
             vmax = math.sqrt(2.0 * rp[RP_EDGE_DECEL] * room)
             if abs(v) > vmax:
                 v_new = math.copysign(vmax, v)
+                ref[2, i] += (v_new - v) / dt
+                ref[1, i] = v_new
+        if rp[RP_BAND_C] > 0.0:  # the band damper (AssistParams)
+            for i in range(nh):
+                e_old = state[S_BAND_E, i]
+                e_new = 1.0
+                if rp[RP_RING_V] > 0.0:
+                    ringing = ring_detect(rp, state, i, xd[i], dt)
+                    step_e = dt / rp[RP_BAND_ON] if ringing else -dt / rp[RP_BAND_OFF]
+                    e_new = min(max(e_old + step_e, 0.0), 1.0)
+                cb = rp[RP_BAND_C] * imp[1, i]
+                v = ref[1, i]
+                v_new, state[S_BAND_U, i] = band_damper_step(
+                    cb, cb / rp[RP_BAND_W], e_old, e_new, assist_mass[i], dt, v, state[S_BAND_U, i]
+                )
+                state[S_BAND_E, i] = e_new
+                ref[0, i] += dt * (v_new - v)
                 ref[2, i] += (v_new - v) / dt
                 ref[1, i] = v_new
         # hard bounds: the box and the leash (a rest point left behind a fast handle is

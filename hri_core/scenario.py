@@ -166,6 +166,14 @@ class AssistSection(_Strict):
     brake_speed: Positive = _ASSIST.brake_speed  # [m/s or rad/s]
     brake_time: Positive = _ASSIST.brake_time  # [s] lag of the brake's damping
     joint_speed_fade: tuple[float, float] = _ASSIST.joint_speed_fade  # [-]
+    band_damping_ratio: NonNeg = _ASSIST.band_damping_ratio  # [-] of C_d
+    band_damping_hz: Positive = _ASSIST.band_damping_hz  # [Hz]
+    band_attack_time: Positive = _ASSIST.band_attack_time  # [s]
+    band_release_time: Positive = _ASSIST.band_release_time  # [s]
+    ring_speed: NonNeg = _ASSIST.ring_speed  # [m/s or rad/s]
+    ring_band_hz: tuple[float, float] = _ASSIST.ring_band_hz  # [Hz]
+    ring_reversals: Annotated[int, Field(ge=1)] = _ASSIST.ring_reversals  # [-]
+    ring_highpass_hz: Positive = _ASSIST.ring_highpass_hz  # [Hz]
 
 
 class LaneSection(_Strict):
