@@ -30,8 +30,8 @@ def test_scenario_smoke(path, tmp_path) -> None:  # type: ignore[no-untyped-def]
     summary = json.loads((out / "summary.json").read_text())
     assert summary["scenario"] == path.stem
     # every shipped scenario runs the paper's two lanes, the robust policy (issue #11)
-    # and the baselines (issue #15)
-    assert list(summary["lanes"]) == [
+    # and the baselines (issue #15), first and in that order; a scenario may add lanes
+    assert list(summary["lanes"])[:5] == [
         "fixed",
         "intent",
         "intent_robust",
