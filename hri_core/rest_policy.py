@@ -207,30 +207,22 @@ class AssistParams:
             raise ConfigError(f"must be > 0 [s], got {self.brake_time!r}", key="assist.brake_time")
         if not (math.isfinite(self.brake_gain) and self.brake_gain >= 0):
             raise ConfigError(f"must be >= 0, got {self.brake_gain!r}", key="assist.brake_gain")
-        if not (math.isfinite(self.band_damping_ratio) and self.band_damping_ratio >= 0):
-            raise ConfigError(
-                f"must be >= 0, got {self.band_damping_ratio!r}", key="assist.band_damping_ratio"
-            )
-        if not (math.isfinite(self.band_damping_hz) and self.band_damping_hz > 0):
-            raise ConfigError(
-                f"must be > 0 [Hz], got {self.band_damping_hz!r}", key="assist.band_damping_hz"
-            )
-        for key in ("band_attack_time", "band_release_time"):
+        for key, strict, unit in (
+            ("band_damping_ratio", False, ""),
+            ("band_damping_hz", True, " [Hz]"),
+            ("band_attack_time", True, " [s]"),
+            ("band_release_time", True, " [s]"),
+            ("ring_speed", False, " [m/s or rad/s]"),
+            ("ring_highpass_hz", True, " [Hz]"),
+        ):
             val = getattr(self, key)
-            if not (math.isfinite(val) and val > 0):
-                raise ConfigError(f"must be > 0 [s], got {val!r}", key=f"assist.{key}")
-        if not (math.isfinite(self.ring_speed) and self.ring_speed >= 0):
-            raise ConfigError(
-                f"must be >= 0 [m/s or rad/s], got {self.ring_speed!r}", key="assist.ring_speed"
-            )
+            if not (math.isfinite(val) and (val > 0 if strict else val >= 0)):
+                bound = "> 0" if strict else ">= 0"
+                raise ConfigError(f"must be {bound}{unit}, got {val!r}", key=f"assist.{key}")
         rlo, rhi = self.ring_band_hz
         if not (math.isfinite(rlo) and math.isfinite(rhi) and 0 < rlo < rhi):
             raise ConfigError(
                 f"needs 0 < lo < hi [Hz], got {self.ring_band_hz!r}", key="assist.ring_band_hz"
-            )
-        if not (math.isfinite(self.ring_highpass_hz) and self.ring_highpass_hz > 0):
-            raise ConfigError(
-                f"must be > 0 [Hz], got {self.ring_highpass_hz!r}", key="assist.ring_highpass_hz"
             )
         if not (isinstance(self.ring_reversals, int) and self.ring_reversals >= 1):
             raise ConfigError(

@@ -12,6 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from hri_core.rbfnn import RbfParams
 from hri_core.rest_policy import (
     N_STATE,
     AssistParams,
@@ -83,8 +84,6 @@ def test_band_damper_renders_its_closed_form_impedance(hz: float) -> None:
 
 def _detector(xd: np.ndarray, **kw: float) -> np.ndarray:
     """Feed the ring detector the handle velocity ``xd`` [m/s]; whether it fires, per step."""
-    from hri_core.rbfnn import RbfParams
-
     assist = AssistParams(band_damping_ratio=0.66, **kw)  # type: ignore[arg-type]
     rp = pack_rest_params(RbfParams(), assist, DT)
     state = np.zeros((N_STATE, 1))
