@@ -79,6 +79,14 @@ DEFAULT_ASPECT = 578 / 768  # the 3D canvas between the side panels at 1366×768
 FRAME_SETTLE_S = 4.0  # [s] after connecting, the view is framed again on every report
 OURS_KEPT = 8  # camera positions remembered per client (our recent framings)
 MAX_AUTO_REFRAMES = 6  # per client, while settling (a resize under our view: always)
+# A 3D canvas narrower than this aspect (width / height) between the two docked columns
+# cannot show the two lane labels side by side (1152×864: 0.43, the labels overlap;
+# 1280×720: 0.69, they do not), so the lane column is minimized to its rail for such a
+# window; it is expanded again for a window whose canvas, with the rail, is at least
+# EXPAND_ASPECT (1366×768: 1.22). Aspect, not pixels: a camera report's pixel size is
+# the drawing buffer's, scaled by the device's pixel ratio and viser's adaptive DPR.
+NARROW_ASPECT = 0.55
+EXPAND_ASPECT = 1.0
 # one lane's drawing state: q, x, x_Hd, x̂_Hd (None in the fixed lane), f
 _LaneState = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]
 
@@ -451,6 +459,8 @@ class DemoView:
         # client id: (aspect of our last framing, first framing time)
         self._framed: dict[int, tuple[float, float]] = {}
         self._reframes: dict[int, int] = {}  # automatic reframes so far, per client
+        # per client, what _fit_lane_column did for it ("expand", "minimize")
+        self._fitted: dict[int, set[str]] = {}
         # the camera positions we set lately, per client, the latest last: a report that
         # still carries one of them (sent before our last framing reached the browser) is
         # not the user's
@@ -509,6 +519,7 @@ class DemoView:
             fixed = LanePanel(self.server, s, "fixed", width=PANEL_W)
             intent = LanePanel(self.server, s, "intent", fixed.panel)
             self.lane_panels = {"fixed": fixed, "intent": intent}
+            self._fitted.clear()  # new panels open expanded: fit them again
             self.histories.lanes_ref = None  # restart the chart windows
             pos, look = camera_for(robot, math.radians(75.0), DEFAULT_ASPECT)
             self.server.initial_camera.position = tuple(pos)
@@ -556,8 +567,9 @@ class DemoView:
         aspect0, since = framed
         try:
             aspect = float(cam.aspect)
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, ZeroDivisionError):
             return
+        self._fit_lane_column(cam.client, aspect)
         seen = np.asarray(cam.position, dtype=float)
         ours = self._ours[cid]  # set with _framed; never empty
         moved = not any(np.allclose(seen, p, atol=1e-3) for p in ours)
@@ -578,6 +590,33 @@ class DemoView:
             if n < MAX_AUTO_REFRAMES:  # bounded: a client that keeps moving is the user
                 self._reframes[cid] = n + 1
                 self.reset_view(cam.client)
+
+    def _fit_lane_column(self, client: Any, aspect: float) -> None:
+        """Minimize the lane column for a window too narrow for it (canvas aspect below
+        :data:`NARROW_ASPECT`) and expand it for a wide one (:data:`EXPAND_ASPECT`), each
+        at most once per client and never an expand after a minimize: after that the
+        user's own minimize or expand wins. A report sent before the panels docked shows
+        the whole window and may expand; the report after docking then minimizes. The
+        column's state is shared by every client of this server (viser places server
+        panels for all), so only a client alone on it changes it; a classroom seat's
+        panels are its own."""
+        if not self.lane_panels or not math.isfinite(aspect):
+            return
+        if len(self.server.get_clients()) != 1:
+            return
+        done = self._fitted.setdefault(client.client_id, set())
+        if "minimize" in done:
+            return
+        column = self.lane_panels["fixed"].panel  # minimize acts on its whole column
+        try:  # (no lock of ours: a rebuild may have just removed this panel)
+            if aspect < NARROW_ASPECT:
+                column.minimize()
+                done.add("minimize")
+            elif aspect >= EXPAND_ASPECT and "expand" not in done:
+                column.expand()
+                done.add("expand")
+        except RuntimeError:  # removed: the rebuild's panels are fitted on the next report
+            pass
 
     def handle_world(self, handle: np.ndarray) -> np.ndarray | None:
         """Scene position of the handle the human holds (the gizmo's knob for the Panda,
@@ -734,6 +773,7 @@ class DemoView:
         self._framed.pop(client.client_id, None)
         self._ours.pop(client.client_id, None)
         self._reframes.pop(client.client_id, None)
+        self._fitted.pop(client.client_id, None)
         drag = self._drag
         if drag is not None and drag[1] == client.client_id:
             self._drag = None

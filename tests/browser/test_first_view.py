@@ -189,3 +189,34 @@ def test_1920x1080_frames_both_arms(server, new_page, artifacts) -> None:  # typ
     page.screenshot(path=str(shot), timeout=VIEW_TIMEOUT_MS)
     print("arms found:", _check_arms_on_screen(page, server, str(shot)))
     page.close()
+
+
+def test_1024x768_minimizes_the_lane_column_until_the_user_expands_it(  # type: ignore[no-untyped-def]
+    server, new_page, artifacts
+) -> None:
+    """Between two 390 px columns a 1024 px window leaves a 3D view of ~240 px, where the
+    lane labels overlap (app.scene.NARROW_ASPECT): the lane column starts minimized to its
+    rail, the view is wide and frames both arms with their labels. Expanded by the user,
+    it stays expanded, also after the view is framed again."""
+    http_send(server.api + "/api/reset", "POST")
+    page = _open(new_page, server.view, 1024, 768)
+    _close_toast(page)
+    expand = page.get_by_role("button", name="Expand column")
+    expand.wait_for(timeout=60_000)  # the camera reports after the panels docked
+    page.wait_for_timeout(3000)  # the view is framed again for the wider canvas
+    canvas = _view_canvas(page)
+    print("canvas with the column minimized:", canvas)
+    assert canvas["width"] >= 1024 - 390 - 60, canvas  # the controls and the rail only
+    shot = artifacts / "first_view_1024_minimized.png"
+    page.screenshot(path=str(shot), timeout=VIEW_TIMEOUT_MS)
+    print("arms found:", _check_arms_on_screen(page, server, str(shot)))
+    expand.click()
+    page.get_by_text("Human force f [N]", exact=True).filter(visible=True).first.wait_for(
+        timeout=30_000
+    )
+    page.get_by_role("button", name="Reset view").click()  # new camera reports
+    page.wait_for_timeout(4000)
+    page.screenshot(path=str(artifacts / "first_view_1024_expanded.png"), timeout=VIEW_TIMEOUT_MS)
+    assert _view_canvas(page)["width"] < 400  # still the user's layout: both columns open
+    assert page.get_by_role("button", name="Expand column").count() == 0
+    page.close()
