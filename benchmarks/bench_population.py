@@ -9,6 +9,15 @@ and the worst subjects with the command that reruns each.
     .venv/bin/python benchmarks/bench_population.py populations/panda.toml \
         --set assist.mass_ratio=0.5 --lanes fixed,intent_robust   # one point of a trade-off
 
+``--peak-lowpass-hz 5`` adds what makes up each lane's peak force: its peak after a
+zero-phase low-pass at that frequency (:func:`hri_core.metrics.lowpass_peak`; the ratio of
+those peaks to the fixed lane's, and of the raw peak to it), the share of raw peaks that
+fall during a hold, and the force's RMS below and above the cutoff
+(:func:`hri_core.metrics.band_rms`):
+
+    .venv/bin/python benchmarks/bench_population.py populations/panda.toml \
+        --lanes fixed,intent_robust --set metrics.compare_model_based=false --peak-lowpass-hz 5
+
 A finding, not a target: it prints what it measured. Subjects run in a pool of worker
 processes (``--workers``, default: one per core)."""
 
@@ -25,19 +34,39 @@ from typing import Any
 import numpy as np
 
 from hri_core.atomic import atomic_write_text
-from hri_core.metrics import stability
+from hri_core.metrics import band_rms, lowpass_peak, stability, still_steps
 from hri_core.population import Population, load_population
 from hri_core.run import run_scenario
 
 _POP: Population | None = None
 _SET: list[str] = []
 _LANES: list[str] | None = None
+_LOWPASS_HZ: float | None = None
 
 
-def _init(path: str, overrides: list[str], lanes: list[str] | None) -> None:
-    global _POP, _SET, _LANES
+def _init(
+    path: str, overrides: list[str], lanes: list[str] | None, lowpass_hz: float | None = None
+) -> None:
+    global _POP, _SET, _LANES, _LOWPASS_HZ
     _POP = load_population(path)
-    _SET, _LANES = overrides, lanes
+    _SET, _LANES, _LOWPASS_HZ = overrides, lanes, lowpass_hz
+
+
+def peak_composition(tel: Any, cutoff_hz: float) -> dict[str, Any]:
+    """What one lane's peak force is made of: its peak after the low-pass at
+    ``cutoff_hz: [Hz]``, whether the raw peak falls in a hold of the intention, and the
+    force's RMS [N or N·m] below and above the cutoff."""
+    t, f = tel.t, tel["f"]
+    fn = np.linalg.norm(f, axis=1)
+    k = int(np.argmax(fn)) if fn.size else 0
+    still = still_steps(tel["x_Hd"], tel.dt)
+    nyquist = 0.5 / tel.dt
+    return {
+        "peak_lowpass": lowpass_peak(t, f, cutoff_hz),
+        "peak_in_hold": bool(still[min(max(k - 1, 0), still.size - 1)]) if still.size else False,
+        "rms_below": band_rms(t, f, (0.0, cutoff_hz)),
+        "rms_above": band_rms(t, f, (cutoff_hz, nyquist)),
+    }
 
 
 def run_subject(index: int) -> dict[str, Any]:
@@ -46,7 +75,8 @@ def run_subject(index: int) -> dict[str, Any]:
     sc = subj.scenario()
     if _SET:
         sc = sc.with_overrides(_SET)
-    lanes = run_scenario(sc, lanes=_LANES).summary()["lanes"]
+    result = run_scenario(sc, lanes=_LANES)
+    lanes = result.summary()["lanes"]
     fixed = lanes["fixed"]
     out: dict[str, Any] = {"index": index, "id": subj.id, "behaviour": subj.behaviour}
     for name, m in lanes.items():
@@ -60,7 +90,28 @@ def run_subject(index: int) -> dict[str, Any]:
             "work_ratio": m["human_work"] / fixed["human_work"] if fixed["human_work"] else None,
             "hold_speed": m["hold_speed_rms"],
         }
+        if _LOWPASS_HZ is not None:
+            out[name].update(peak_composition(result.lanes[name], _LOWPASS_HZ))
+    if _LOWPASS_HZ is not None:
+        for name in lanes:
+            out[name]["peak_lowpass_ratio"] = (
+                out[name]["peak_lowpass"] / out["fixed"]["peak_lowpass"]
+            )
     return out
+
+
+def summarise_composition(rows: list[dict[str, Any]], lane: str) -> dict[str, float]:
+    """Medians (and the 95th percentile of the ratio) of :func:`peak_composition`."""
+    r = [row[lane] for row in rows]
+    lp = np.array([x["peak_lowpass_ratio"] for x in r])
+    return {
+        "peak_lowpass_ratio_median": float(np.median(lp)),
+        "peak_lowpass_ratio_p95": float(np.percentile(lp, 95)),
+        "raw_over_lowpass_median": float(np.median([x["peak"] / x["peak_lowpass"] for x in r])),
+        "peak_in_hold_share": float(np.mean([x["peak_in_hold"] for x in r])),
+        "rms_below_median": float(np.median([x["rms_below"] for x in r])),
+        "rms_above_median": float(np.median([x["rms_above"] for x in r])),
+    }
 
 
 def summarise(rows: list[dict[str, Any]], lane: str) -> dict[str, Any]:
@@ -100,14 +151,25 @@ def main() -> None:
     ap.add_argument(
         "--lanes", default=None, help="comma-separated lanes (default: all; must include fixed)"
     )
+    ap.add_argument(
+        "--peak-lowpass-hz",
+        type=float,
+        default=None,
+        metavar="HZ",
+        help="also report what makes up the peak force: below and above HZ (e.g. 5)",
+    )
     args = ap.parse_args()
+    if args.peak_lowpass_hz is not None and not 0.0 < args.peak_lowpass_hz < 500.0:
+        ap.error("--peak-lowpass-hz must be above 0 and below the Nyquist frequency")
     lanes = args.lanes.split(",") if args.lanes else None
     if lanes is not None and "fixed" not in lanes:
         ap.error("--lanes must include fixed: every ratio is to the fixed lane")
     pop = load_population(args.population)
     n = pop.spec.n if args.n is None else args.n
     t0 = time.perf_counter()
-    with get_context("spawn").Pool(args.workers, _init, (args.population, args.set, lanes)) as pool:
+    with get_context("spawn").Pool(
+        args.workers, _init, (args.population, args.set, lanes, args.peak_lowpass_hz)
+    ) as pool:
         rows = sorted(pool.imap_unordered(run_subject, range(n)), key=lambda r: r["index"])
     wall = time.perf_counter() - t0
     lanes = [k for k in rows[0] if k not in ("index", "id", "behaviour")]
@@ -128,6 +190,21 @@ def main() -> None:
             f"{s['peak_ratio_p95']:>10.3f}{s['work_ratio_median']:>10.3f}{s['work_ratio_p95']:>10.3f}"
             f"{_num(s['hold_speed_median']):>12}{_num(s['hold_speed_p95']):>12}"
         )
+    if args.peak_lowpass_hz is not None:
+        hz = args.peak_lowpass_hz
+        print(
+            f"peak force below {hz:g} Hz (zero-phase low-pass), ratios to the fixed lane's:\n"
+            f"{'lane':<15}{'lp med':>9}{'lp p95':>9}{'raw/lp':>9}{'in hold':>9}"
+            f"{'rms <':>9}{'rms >':>9}  [rms: N or N·m, median]"
+        )
+        for lane in lanes:
+            c = summarise_composition(rows, lane)
+            table[lane]["composition"] = {"cutoff_hz": hz, **c}
+            print(
+                f"{lane:<15}{c['peak_lowpass_ratio_median']:>9.3f}{c['peak_lowpass_ratio_p95']:>9.3f}"
+                f"{c['raw_over_lowpass_median']:>9.2f}{c['peak_in_hold_share']:>9.1%}"
+                f"{c['rms_below_median']:>9.3f}{c['rms_above_median']:>9.3f}"
+            )
     out = args.out
     for lane in [x for x in lanes if x != "fixed"]:
         worst = sorted(rows, key=lambda r: (r[lane]["stable"], -r[lane]["peak_ratio"]))[:5]

@@ -92,6 +92,32 @@ def band_rms(t: np.ndarray, y: np.ndarray, band: tuple[float, float]) -> float:
     return float(np.sqrt(total))
 
 
+def lowpass_peak(t: np.ndarray, y: np.ndarray, cutoff_hz: float) -> float:
+    """Peak of ‖y‖ over time after a zero-phase low-pass of ``y: (T, n)`` at
+    ``cutoff_hz: [Hz]`` (a 2nd-order Butterworth run forward and back): the part of a
+    peak force that lies in the band below the cutoff (the voluntary band below ~5 Hz);
+    the rest is what sensor noise and fast transients add above it. Each end is padded
+    with the median of its first (last) two periods of the cutoff, so that a noisy first
+    sample does not set the filter's start (the usual odd extension would)."""
+    from scipy.signal import butter, sosfiltfilt
+
+    if t.size < 2 or not np.isfinite(cutoff_hz) or y.size == 0:
+        if not np.isfinite(cutoff_hz):
+            raise ValueError(f"cutoff_hz must be a finite frequency, got {cutoff_hz!r}")
+        return float(np.linalg.norm(y, axis=1).max()) if y.size else 0.0
+    fs = 1.0 / float(t[1] - t[0])
+    if not 0.0 < cutoff_hz < fs / 2:
+        raise ValueError(f"cutoff_hz must be in (0, {fs / 2:g}) Hz, got {cutoff_hz!r}")
+    pad = max(1, round(2.0 * fs / cutoff_hz))  # two periods of the cutoff
+    y2 = y.reshape(y.shape[0], -1)
+    head = np.median(y2[:pad], axis=0)
+    tail = np.median(y2[-pad:], axis=0)
+    padded = np.concatenate([np.tile(head, (pad, 1)), y2, np.tile(tail, (pad, 1))])
+    sos = butter(2, cutoff_hz, fs=fs, output="sos")
+    z = sosfiltfilt(sos, padded, axis=0, padtype=None)[pad : pad + y2.shape[0]]
+    return float(np.linalg.norm(z, axis=1).max())
+
+
 def tremor_transmission(
     t: np.ndarray, x: np.ndarray, x_Hd: np.ndarray, band: tuple[float, float] = TREMOR_BAND_HZ
 ) -> float | None:
