@@ -101,10 +101,12 @@ def lowpass_peak(t: np.ndarray, y: np.ndarray, cutoff_hz: float) -> float:
     sample does not set the filter's start (the usual odd extension would)."""
     from scipy.signal import butter, sosfiltfilt
 
-    if t.size < 2 or not np.isfinite(cutoff_hz) or y.size == 0:
-        if not np.isfinite(cutoff_hz):
-            raise ValueError(f"cutoff_hz must be a finite frequency, got {cutoff_hz!r}")
-        return float(np.linalg.norm(y, axis=1).max()) if y.size else 0.0
+    if not np.isfinite(cutoff_hz):
+        raise ValueError(f"cutoff_hz must be a finite frequency, got {cutoff_hz!r}")
+    if y.size == 0:
+        return 0.0
+    if t.size < 2:  # one sample: nothing to filter
+        return float(np.linalg.norm(y, axis=1).max())
     fs = 1.0 / float(t[1] - t[0])
     if not 0.0 < cutoff_hz < fs / 2:
         raise ValueError(f"cutoff_hz must be in (0, {fs / 2:g}) Hz, got {cutoff_hz!r}")

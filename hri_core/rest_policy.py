@@ -139,7 +139,7 @@ class AssistParams:
       A reach is one lobe, a hesitant reach lobes of one sign, a sinusoid below lo
       reverses too slowly. ``ring_speed`` 0 keeps the damper engaged. Changing e never
       adds energy (the floating mass keeps its momentum as it grows, its velocity as it
-      shrinks), so passivity holds for any e(t) (docs/robust_intent.md, 5). A ratio of 0
+      shrinks), so passivity holds for any e(t) (docs/robust_intent.md, 2). A ratio of 0
       switches the damper off.
     - ``joint_speed_fade: [-]`` (start, end): as the fastest joint's measured speed rises
       from start to end × its limit, the force that pushes the rest point fades to 0, so
@@ -585,6 +585,24 @@ def rest_step(
     if paused > 0:
         flags |= FLAG_DEAD_ZONE
     if robust:
+        if rp[RP_BAND_C] > 0.0:  # the band damper (AssistParams), before the braking
+            # zones below, so that they bound the rest point's final speed
+            for i in range(nh):
+                e_old = state[S_BAND_E, i]
+                e_new = 1.0
+                if rp[RP_RING_V] > 0.0:
+                    ringing = ring_detect(rp, state, i, xd[i], dt)
+                    step_e = dt / rp[RP_BAND_ON] if ringing else -dt / rp[RP_BAND_OFF]
+                    e_new = min(max(e_old + step_e, 0.0), 1.0)
+                cb = rp[RP_BAND_C] * imp[1, i]
+                v = ref[1, i]
+                v_new, state[S_BAND_U, i] = band_damper_step(
+                    cb, cb / rp[RP_BAND_W], e_old, e_new, assist_mass[i], dt, v, state[S_BAND_U, i]
+                )
+                state[S_BAND_E, i] = e_new
+                ref[0, i] += dt * (v_new - v)
+                ref[2, i] += (v_new - v) / dt
+                ref[1, i] = v_new
         # braking zones: the rest point slows to a stop at the box edge (grown by the
         # margin) and at the end of its leash ahead of the handle, decelerating at most
         # edge_deceleration (v² <= 2 a d) instead of stopping dead (a torque step)
@@ -600,23 +618,6 @@ def rest_step(
             vmax = math.sqrt(2.0 * rp[RP_EDGE_DECEL] * room)
             if abs(v) > vmax:
                 v_new = math.copysign(vmax, v)
-                ref[2, i] += (v_new - v) / dt
-                ref[1, i] = v_new
-        if rp[RP_BAND_C] > 0.0:  # the band damper (AssistParams)
-            for i in range(nh):
-                e_old = state[S_BAND_E, i]
-                e_new = 1.0
-                if rp[RP_RING_V] > 0.0:
-                    ringing = ring_detect(rp, state, i, xd[i], dt)
-                    step_e = dt / rp[RP_BAND_ON] if ringing else -dt / rp[RP_BAND_OFF]
-                    e_new = min(max(e_old + step_e, 0.0), 1.0)
-                cb = rp[RP_BAND_C] * imp[1, i]
-                v = ref[1, i]
-                v_new, state[S_BAND_U, i] = band_damper_step(
-                    cb, cb / rp[RP_BAND_W], e_old, e_new, assist_mass[i], dt, v, state[S_BAND_U, i]
-                )
-                state[S_BAND_E, i] = e_new
-                ref[0, i] += dt * (v_new - v)
                 ref[2, i] += (v_new - v) / dt
                 ref[1, i] = v_new
         # hard bounds: the box and the leash (a rest point left behind a fast handle is
