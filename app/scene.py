@@ -87,8 +87,28 @@ MAX_AUTO_REFRAMES = 6  # per client, while settling (a resize under our view: al
 # the drawing buffer's, scaled by the device's pixel ratio and viser's adaptive DPR.
 NARROW_ASPECT = 0.55
 EXPAND_ASPECT = 1.0
+# The two lane titles, side by side, need about 350 px of canvas width (December 2026,
+# headless Chromium: "Fixed-rest impedance" 155 px, "Robust intention estimation" 195 px);
+# 800×600 with the lane column on its rail (canvas aspect 0.61) and a portrait tablet,
+# 768×1024 (0.33), have about 340 px, and the titles overlapped. While any client's canvas
+# is narrower than STACK_ASPECT, the right-hand lane's title and subtitle are raised by
+# LABEL_STACK [m] above the left-hand one's, so they cannot overlap at any width; they
+# come down again when every canvas is at least UNSTACK_ASPECT (1366×768: 0.75, 1280×720:
+# 0.68, side by side). Raised labels read well at any width, so a narrow client decides
+# for every client of a server.
+STACK_ASPECT = 0.66
+UNSTACK_ASPECT = 0.72
+LABEL_Z = {"panda": 1.12, "wrist": 0.85}  # [m] the lane labels' anchor above the plinth
+LABEL_STACK = {"panda": 0.4, "wrist": 0.34}  # [m] the right-hand lane's, raised by this
 # one lane's drawing state: q, x, x_Hd, x̂_Hd (None in the fixed lane), f
 _LaneState = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]
+
+
+def label_height(robot: str, lane: str, stacked: bool) -> float:
+    """[m] Height above its plinth of ``lane``'s label anchor (the title above it, the
+    subtitle below); ``stacked``: the right-hand lane's raised (:data:`STACK_ASPECT`)."""
+    raised = stacked and lane == "intent"
+    return LABEL_Z[robot] + (LABEL_STACK[robot] if raised else 0.0)
 
 
 def frame_points(robot: str) -> np.ndarray:
@@ -136,26 +156,29 @@ class _Arms:
         self.robot = robot
         self.offsets = np.array([[0.0, LANE_Y[lane], 0.0] for lane in self.LANES])
         accents = np.array([va.FIXED, va.INTENT], dtype=np.uint8)
-        top = 1.12 if robot == "panda" else 0.85
         slots = view.session.slots
+        self.labels: dict[str, list[Any]] = {}  # per lane: its title and subtitle
+        self.stacked: bool = False  # stack_labels
         for lane, off, acc in zip(self.LANES, self.offsets, accents, strict=True):
             title, subtitle, _blurb, _trade = lane_text(slots[lane])
             root = f"/demo/{lane}"
             sc.add_frame(root, show_axes=False, position=off)
-            sc.add_label(
-                f"{root}/title",
-                title,
-                position=(0.0, 0.0, top),
-                anchor="bottom-center",
-                font_screen_scale=1.35,
-            )
-            sc.add_label(
-                f"{root}/subtitle",
-                subtitle,
-                position=(0.0, 0.0, top),
-                anchor="top-center",
-                font_screen_scale=0.9,
-            )
+            self.labels[lane] = [
+                sc.add_label(
+                    f"{root}/title",
+                    title,
+                    position=(0.0, 0.0, label_height(robot, lane, False)),
+                    anchor="bottom-center",
+                    font_screen_scale=1.35,
+                ),
+                sc.add_label(
+                    f"{root}/subtitle",
+                    subtitle,
+                    position=(0.0, 0.0, label_height(robot, lane, False)),
+                    anchor="top-center",
+                    font_screen_scale=0.9,
+                ),
+            ]
             sc.add_cylinder(
                 f"{root}/plinth",
                 radius=0.22,
@@ -289,6 +312,16 @@ class _Arms:
         self._last: dict[tuple[int, str], np.ndarray] = {}  # last value written per property
 
     # ---------------------------------------------------------------- geometry
+    def stack_labels(self, stacked: bool) -> None:
+        """Raise the right-hand lane's labels above the left-hand one's (see
+        :data:`STACK_ASPECT`), or bring them down beside it."""
+        if stacked == self.stacked:
+            return
+        self.stacked = stacked
+        lane = self.LANES[1]
+        for h in self.labels[lane]:
+            h.position = (0.0, 0.0, label_height(self.robot, lane, stacked))
+
     @staticmethod
     def wrist_point(angle: float) -> np.ndarray:
         """Plate tip (arm frame of the drawing, hinge at WRIST_HINGE_Z) at a wrist angle."""
@@ -461,6 +494,8 @@ class DemoView:
         self._reframes: dict[int, int] = {}  # automatic reframes so far, per client
         # per client, what _fit_lane_column did for it ("expand", "minimize")
         self._fitted: dict[int, set[str]] = {}
+        self._aspects: dict[int, float] = {}  # per client, its canvas's latest aspect
+        self._labels_stacked = False  # _fit_labels
         # the camera positions we set lately, per client, the latest last: a report that
         # still carries one of them (sent before our last framing reached the browser) is
         # not the user's
@@ -511,6 +546,7 @@ class DemoView:
             with self.server.atomic():
                 self.arms = _Arms(self)
                 self._build_handle()
+                self.arms.stack_labels(self._labels_stacked)
             for p in self.lane_panels.values():
                 p.remove()
             # Two columns: the controls at full height on the left (parameters usable
@@ -570,6 +606,7 @@ class DemoView:
         except (TypeError, ValueError, ZeroDivisionError):
             return
         self._fit_lane_column(cam.client, aspect)
+        self._fit_labels(cid, aspect)
         seen = np.asarray(cam.position, dtype=float)
         ours = self._ours[cid]  # set with _framed; never empty
         moved = not any(np.allclose(seen, p, atol=1e-3) for p in ours)
@@ -617,6 +654,26 @@ class DemoView:
                 done.add("expand")
         except RuntimeError:  # removed: the rebuild's panels are fitted on the next report
             pass
+
+    def _fit_labels(self, client_id: int, aspect: float | None) -> None:
+        """Record ``client_id``'s canvas aspect (None: it left) and stack the lane labels
+        while any canvas is narrower than :data:`STACK_ASPECT`; unstack them once every
+        canvas is at least :data:`UNSTACK_ASPECT` (in between they stay as they are)."""
+        with self._lock:
+            if aspect is None:
+                self._aspects.pop(client_id, None)
+            elif math.isfinite(aspect) and aspect > 0.0:
+                self._aspects[client_id] = aspect
+            narrowest = min(self._aspects.values(), default=math.inf)
+            if narrowest < STACK_ASPECT:
+                self._labels_stacked = True
+            elif narrowest >= UNSTACK_ASPECT:
+                self._labels_stacked = False
+            if self.arms is not None:
+                try:
+                    self.arms.stack_labels(self._labels_stacked)
+                except RuntimeError:  # a rebuild removed them; it stacks its own
+                    pass
 
     def handle_world(self, handle: np.ndarray) -> np.ndarray | None:
         """Scene position of the handle the human holds (the gizmo's knob for the Panda,
@@ -774,6 +831,7 @@ class DemoView:
         self._ours.pop(client.client_id, None)
         self._reframes.pop(client.client_id, None)
         self._fitted.pop(client.client_id, None)
+        self._fit_labels(client.client_id, None)
         drag = self._drag
         if drag is not None and drag[1] == client.client_id:
             self._drag = None

@@ -198,3 +198,41 @@ def test_a_framing_overtaken_by_an_older_one_is_sent_again(demo) -> None:  # typ
     cam.report(tuple(want), DEFAULT_ASPECT)  # the browser shows it: nothing more to send
     view._camera_moved(cam)
     assert len(cam.sent) == n
+
+
+def test_lane_labels_stack_while_any_canvas_is_narrow(demo) -> None:  # type: ignore[no-untyped-def]
+    """The two lane titles side by side need ~350 px: while any client's canvas is
+    narrower than STACK_ASPECT the right-hand lane's labels are raised above the left-hand
+    one's, down again once every canvas is at least UNSTACK_ASPECT (between the two they
+    stay); a client that leaves no longer counts, and a rebuild keeps the layout."""
+    from app.scene import LABEL_STACK, LABEL_Z, STACK_ASPECT, UNSTACK_ASPECT
+
+    view, _session = demo
+    for cid in list(view._aspects):  # the other tests' fake clients
+        view._fit_labels(cid, None)
+
+    def heights() -> dict[str, list[float]]:
+        assert view.arms is not None
+        return {lane: [float(h.position[2]) for h in hs] for lane, hs in view.arms.labels.items()}
+
+    low, high = LABEL_Z["panda"], LABEL_Z["panda"] + LABEL_STACK["panda"]
+    wide, mid, narrow = UNSTACK_ASPECT + 0.05, (STACK_ASPECT + UNSTACK_ASPECT) / 2, 0.33
+    view._fit_labels(880_001, wide)
+    assert heights() == {"fixed": [low, low], "intent": [low, low]}
+    view._fit_labels(880_002, narrow)  # a portrait tablet joins
+    assert heights() == {"fixed": [low, low], "intent": [pytest.approx(high)] * 2}
+    view._fit_labels(880_002, mid)  # between the two thresholds: as it was
+    assert view.arms is not None and view.arms.stacked
+    view._fit_labels(880_002, wide)
+    assert heights()["intent"] == [low, low]
+    view._fit_labels(880_002, narrow)
+    view._fit_labels(880_002, None)  # it left: only the wide client counts
+    assert heights()["intent"] == [low, low]
+    view._fit_labels(880_003, float("nan"))  # not a canvas: ignored
+    assert heights()["intent"] == [low, low]
+    view._fit_labels(880_003, narrow)
+    view.rebuild()  # e.g. a robot or lane switch: the new labels are stacked too
+    assert heights() == {"fixed": [low, low], "intent": [pytest.approx(high)] * 2}
+    for cid in (880_001, 880_003):
+        view._fit_labels(cid, None)
+    assert heights()["intent"] == [low, low]

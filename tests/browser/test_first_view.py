@@ -21,7 +21,7 @@ import pytest
 
 from app.controls import PARAM_FIELDS
 from app.framing import project
-from app.scene import LANE_Y, camera_for
+from app.scene import LANE_Y, camera_for, label_height
 from app.viz_assets import FIXED, INTENT
 
 from ..helpers import http_get, http_send
@@ -77,7 +77,11 @@ def _arm_pixels_near(img: np.ndarray, px: np.ndarray, color: tuple[int, ...], r:
     return int(np.count_nonzero((cos > 0.97) & (sat > 40)))
 
 
-def _check_arms_on_screen(page: Any, server: Any, png: str) -> dict[str, Any]:
+def _check_arms_on_screen(
+    page: Any, server: Any, png: str, stacked: bool = False
+) -> dict[str, Any]:
+    """Both arms and both lane labels where the server's framing puts them; ``stacked``:
+    the right-hand lane's labels raised (app.scene.STACK_ASPECT)."""
     from PIL import Image
 
     canvas = _view_canvas(page)
@@ -89,7 +93,8 @@ def _check_arms_on_screen(page: Any, server: Any, png: str) -> dict[str, Any]:
     for lane, accent in (("fixed", FIXED), ("intent", INTENT)):
         off = np.array([0.0, LANE_Y[lane], 0.0])
         tcp = np.asarray(state["lanes"][lane]["x"], dtype=float) + off
-        pts = np.array([off, tcp, off + np.array([0.0, 0.0, 1.12])])  # plinth, handle, label anchor
+        label = off + np.array([0.0, 0.0, label_height(robot, lane, stacked)])
+        pts = np.array([off, tcp, label])  # plinth, handle, label anchor
         px = project(pts, pos, look, math.radians(75.0), canvas["width"], canvas["height"])
         px = px + np.array([canvas["x"], canvas["y"]])
         for name, p in zip(("plinth", "tcp", "label"), px, strict=True):
@@ -219,4 +224,32 @@ def test_1024x768_minimizes_the_lane_column_until_the_user_expands_it(  # type: 
     page.screenshot(path=str(artifacts / "first_view_1024_expanded.png"), timeout=VIEW_TIMEOUT_MS)
     assert _view_canvas(page)["width"] < 400  # still the user's layout: both columns open
     assert page.get_by_role("button", name="Expand column").count() == 0
+    page.close()
+
+
+def test_800x600_stacks_the_lane_labels(server, new_page, artifacts) -> None:  # type: ignore[no-untyped-def]
+    """With the lane column on its rail an 800 px window leaves a 3D view of ~365 px,
+    too narrow for the two lane titles side by side (app.scene.STACK_ASPECT): the
+    right-hand lane's labels are drawn above the left-hand one's, with a blank row of
+    pixels between them, and both arms are framed."""
+    from PIL import Image
+
+    http_send(server.api + "/api/reset", "POST")
+    page = _open(new_page, server.view, 800, 600)
+    _close_toast(page)
+    page.get_by_role("button", name="Expand column").wait_for(timeout=60_000)
+    page.wait_for_timeout(3000)  # framed again for the canvas beside the rail
+    shot = artifacts / "first_view_800_stacked.png"
+    page.screenshot(path=str(shot), timeout=VIEW_TIMEOUT_MS)
+    found = _check_arms_on_screen(page, server, str(shot), stacked=True)
+    fixed, intent = (np.asarray(found[lane]["label_px"]) for lane in ("fixed", "intent"))
+    img = np.asarray(Image.open(shot).convert("RGB")).astype(int)
+    x0 = int(min(fixed[0], intent[0])) - 60
+    x1 = int(max(fixed[0], intent[0])) + 60
+    # the right-hand subtitle ends ~16 px below its anchor, the left-hand title starts
+    # ~24 px above its own: a row between them without a dark (text) pixel
+    rows = range(int(intent[1]) + 16, int(fixed[1]) - 22)
+    dark = [int(np.count_nonzero(img[y, max(x0, 0) : x1].sum(axis=1) < 200)) for y in rows]
+    print("label anchors:", fixed, intent, "dark pixels per row:", dark)
+    assert dark and min(dark) == 0, "the lane labels touch or overlap"
     page.close()
