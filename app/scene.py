@@ -42,7 +42,7 @@ import math
 import threading
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import viser
@@ -100,6 +100,11 @@ STACK_ASPECT = 0.66
 UNSTACK_ASPECT = 0.72
 LABEL_Z = {"panda": 1.12, "wrist": 0.85}  # [m] the lane labels' anchor above the plinth
 LABEL_STACK = {"panda": 0.4, "wrist": 0.34}  # [m] the right-hand lane's, raised by this
+# each lane's labels: (node name, anchor, font scale)
+LANE_LABEL_STYLE: tuple[tuple[str, Literal["bottom-center", "top-center"], float], ...] = (
+    ("title", "bottom-center", 1.35),
+    ("subtitle", "top-center", 0.9),
+)
 # one lane's drawing state: q, x, x_Hd, x̂_Hd (None in the fixed lane), f
 _LaneState = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, np.ndarray]
 
@@ -163,21 +168,18 @@ class _Arms:
             title, subtitle, _blurb, _trade = lane_text(slots[lane])
             root = f"/demo/{lane}"
             sc.add_frame(root, show_axes=False, position=off)
-            self.labels[lane] = [
+            z = label_height(robot, lane, False)
+            self.labels[lane] = [  # the title above the anchor, the subtitle below it
                 sc.add_label(
-                    f"{root}/title",
-                    title,
-                    position=(0.0, 0.0, label_height(robot, lane, False)),
-                    anchor="bottom-center",
-                    font_screen_scale=1.35,
-                ),
-                sc.add_label(
-                    f"{root}/subtitle",
-                    subtitle,
-                    position=(0.0, 0.0, label_height(robot, lane, False)),
-                    anchor="top-center",
-                    font_screen_scale=0.9,
-                ),
+                    f"{root}/{name}",
+                    text,
+                    position=(0.0, 0.0, z),
+                    anchor=anchor,
+                    font_screen_scale=scale,
+                )
+                for (name, anchor, scale), text in zip(
+                    LANE_LABEL_STYLE, (title, subtitle), strict=True
+                )
             ]
             sc.add_cylinder(
                 f"{root}/plinth",
