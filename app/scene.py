@@ -163,12 +163,12 @@ class _Arms:
         accents = np.array([va.FIXED, va.INTENT], dtype=np.uint8)
         slots = view.session.slots
         self.labels: dict[str, list[Any]] = {}  # per lane: its title and subtitle
-        self.stacked: bool = False  # stack_labels
+        self.stacked: bool = view._labels_stacked  # stack_labels
         for lane, off, acc in zip(self.LANES, self.offsets, accents, strict=True):
             title, subtitle, _blurb, _trade = lane_text(slots[lane])
             root = f"/demo/{lane}"
             sc.add_frame(root, show_axes=False, position=off)
-            z = label_height(robot, lane, False)
+            z = label_height(robot, lane, self.stacked)
             self.labels[lane] = [  # the title above the anchor, the subtitle below it
                 sc.add_label(
                     f"{root}/{name}",
@@ -320,9 +320,9 @@ class _Arms:
         if stacked == self.stacked:
             return
         self.stacked = stacked
-        lane = self.LANES[1]
-        for h in self.labels[lane]:
-            h.position = (0.0, 0.0, label_height(self.robot, lane, stacked))
+        for lane, handles in self.labels.items():
+            for h in handles:
+                h.position = (0.0, 0.0, label_height(self.robot, lane, stacked))
 
     @staticmethod
     def wrist_point(angle: float) -> np.ndarray:
@@ -548,7 +548,6 @@ class DemoView:
             with self.server.atomic():
                 self.arms = _Arms(self)
                 self._build_handle()
-                self.arms.stack_labels(self._labels_stacked)
             for p in self.lane_panels.values():
                 p.remove()
             # Two columns: the controls at full height on the left (parameters usable
@@ -671,11 +670,8 @@ class DemoView:
                 self._labels_stacked = True
             elif narrowest >= UNSTACK_ASPECT:
                 self._labels_stacked = False
-            if self.arms is not None:
-                try:
-                    self.arms.stack_labels(self._labels_stacked)
-                except RuntimeError:  # a rebuild removed them; it stacks its own
-                    pass
+            if self.arms is not None:  # (a rebuild holds the lock: these labels are live)
+                self.arms.stack_labels(self._labels_stacked)
 
     def handle_world(self, handle: np.ndarray) -> np.ndarray | None:
         """Scene position of the handle the human holds (the gizmo's knob for the Panda,
