@@ -18,6 +18,16 @@ fall during a hold, and the force's RMS below and above the cutoff
     .venv/bin/python benchmarks/bench_population.py populations/panda.toml \
         --lanes fixed,intent_robust --set metrics.compare_model_based=false --peak-lowpass-hz 5
 
+``--by KEY`` breaks the ratios down by one drawn value of the subjects (a dotted scenario
+key of the population file; per-axis values by their mean): into quartiles, or into the
+bins that ``--by KEY=E0,E1,...`` gives by their edges (:func:`summarise_by`):
+
+    .venv/bin/python benchmarks/bench_population.py populations/panda.toml \
+        --lanes fixed,intent_robust --set metrics.compare_model_based=false \
+        --by sensor.noise_std=0,0.25,0.5,0.75,1 --by limb.M_H
+
+Each row of ``population.json`` keeps its subject's drawn numbers under ``values``.
+
 A finding, not a target: it prints what it measured. Subjects run in a pool of worker
 processes (``--workers``, default: one per core)."""
 
@@ -27,6 +37,7 @@ import argparse
 import json
 import os
 import time
+from itertools import pairwise
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
@@ -37,6 +48,9 @@ from hri_core.atomic import atomic_write_text
 from hri_core.metrics import band_rms, lowpass_peak, stability, still_steps
 from hri_core.population import Population, load_population
 from hri_core.run import run_scenario
+
+# the keys of a result row that describe its subject; every other key is a lane
+SUBJECT_KEYS = ("index", "id", "behaviour", "values")
 
 _POP: Population | None = None
 _SET: list[str] = []
@@ -69,6 +83,79 @@ def peak_composition(tel: Any, cutoff_hz: float) -> dict[str, Any]:
     }
 
 
+def _numbers(v: Any) -> bool:
+    """Whether a drawn value is a number or a list of numbers (what ``--by`` can bin)."""
+    items = v if isinstance(v, list) else [v]
+    return bool(items) and all(
+        isinstance(x, int | float) and not isinstance(x, bool) for x in items
+    )
+
+
+def subject_value(row: dict[str, Any], key: str) -> float | None:
+    """The subject's drawn value of ``key`` (per-axis values: their mean), or None if
+    it was not drawn (a key only some behaviours set)."""
+    v = row.get("values", {}).get(key)
+    if v is None:
+        return None
+    return float(np.mean(v))
+
+
+def summarise_by(
+    rows: list[dict[str, Any]], lane: str, key: str, edges: list[float] | None = None
+) -> list[dict[str, Any]]:
+    """``lane``'s pass rate and peak- and work-ratio medians per bin of the subjects'
+    ``key``: quartiles of the drawn values, or the bins [e0, e1), ..., [e_n-1, e_n]
+    of ``edges`` (the last one closed). Subjects without the key are left out; a bin
+    without subjects is reported with n = 0. Raises ValueError if no subject has the
+    key, naming the keys they have."""
+    have = [(subject_value(r, key), r) for r in rows]
+    have = [(v, r) for v, r in have if v is not None]
+    if not have:
+        known = sorted({k for r in rows for k in r.get("values", {})})
+        raise ValueError(f"no subject has a drawn value {key!r}; drawn: {', '.join(known)}")
+    vals = np.array([v for v, _ in have])
+    if edges is None:
+        order = np.argsort(vals, kind="stable")
+        groups = [g for g in np.array_split(order, 4) if g.size]
+        bounds = [(float(vals[g].min()), float(vals[g].max())) for g in groups]
+    else:
+        if len(edges) < 2 or any(b <= a for a, b in pairwise(edges)):
+            raise ValueError(f"--by {key}: edges must rise, at least two, got {edges}")
+        bounds = list(pairwise(edges))
+        last = len(bounds) - 1
+        groups = [
+            np.flatnonzero((vals >= lo) & ((vals < hi) if i < last else (vals <= hi)))
+            for i, (lo, hi) in enumerate(bounds)
+        ]
+    out = []
+    for (lo, hi), g in zip(bounds, groups, strict=True):
+        sub = [have[int(j)][1] for j in g]
+        entry: dict[str, Any] = {"key": key, "lo": lo, "hi": hi, "n": len(sub)}
+        if sub:
+            s = summarise(sub, lane)
+            entry.update(
+                pass_rate=s["pass_rate"],
+                peak_ratio_median=s["peak_ratio_median"],
+                work_ratio_median=s["work_ratio_median"],
+            )
+        out.append(entry)
+    return out
+
+
+def _parse_by(spec: str) -> tuple[str, list[float] | None]:
+    """``KEY`` or ``KEY=E0,E1,...`` (bin edges)."""
+    key, _, rest = spec.partition("=")
+    if not rest:
+        return key, None
+    try:
+        edges = [float(e) for e in rest.split(",")]
+    except ValueError:
+        raise ValueError(f"--by {spec}: edges must be numbers, e.g. {key}=0,0.5,1") from None
+    if len(edges) < 2 or not all(np.isfinite(edges)) or any(b <= a for a, b in pairwise(edges)):
+        raise ValueError(f"--by {spec}: needs at least two finite edges, each above the last")
+    return key, edges
+
+
 def run_subject(index: int) -> dict[str, Any]:
     assert _POP is not None
     subj = _POP.subject(index)
@@ -78,7 +165,12 @@ def run_subject(index: int) -> dict[str, Any]:
     result = run_scenario(sc, lanes=_LANES)
     lanes = result.summary()["lanes"]
     fixed = lanes["fixed"]
-    out: dict[str, Any] = {"index": index, "id": subj.id, "behaviour": subj.behaviour}
+    out: dict[str, Any] = {
+        "index": index,
+        "id": subj.id,
+        "behaviour": subj.behaviour,
+        "values": {k: v for k, v in subj.values.items() if _numbers(v)},
+    }
     for name, m in lanes.items():
         st = stability(m, fixed if name != "fixed" else None)
         out[name] = {
@@ -158,13 +250,30 @@ def main() -> None:
         metavar="HZ",
         help="also report what makes up the peak force: below and above HZ (e.g. 5)",
     )
+    ap.add_argument(
+        "--by",
+        action="append",
+        default=[],
+        metavar="KEY[=E0,E1,...]",
+        help="break the ratios down by a drawn value: quartiles, or bins with these edges",
+    )
     args = ap.parse_args()
+    try:
+        by = [_parse_by(b) for b in args.by]
+    except ValueError as exc:
+        ap.error(str(exc))
     if args.peak_lowpass_hz is not None and not 0.0 < args.peak_lowpass_hz < 500.0:
         ap.error("--peak-lowpass-hz must be above 0 and below the Nyquist frequency")
     lanes = args.lanes.split(",") if args.lanes else None
     if lanes is not None and "fixed" not in lanes:
         ap.error("--lanes must include fixed: every ratio is to the fixed lane")
     pop = load_population(args.population)
+    drawn = set(pop.spec.params).union(*({*b.params, *b.set} for b in pop.spec.behaviours))
+    for key, _ in by:
+        if key not in drawn:
+            ap.error(
+                f"--by {key}: the population draws no such key; it draws {', '.join(sorted(drawn))}"
+            )
     n = pop.spec.n if args.n is None else args.n
     t0 = time.perf_counter()
     with get_context("spawn").Pool(
@@ -172,7 +281,7 @@ def main() -> None:
     ) as pool:
         rows = sorted(pool.imap_unordered(run_subject, range(n)), key=lambda r: r["index"])
     wall = time.perf_counter() - t0
-    lanes = [k for k in rows[0] if k not in ("index", "id", "behaviour")]
+    lanes = [k for k in rows[0] if k not in SUBJECT_KEYS]
     print(f"population {pop.name}: {n} subjects, {wall:.0f} s on {args.workers} workers")
     sets = "".join(f" --set {kv}" for kv in args.set)
     if sets:
@@ -205,6 +314,26 @@ def main() -> None:
                 f"{c['raw_over_lowpass_median']:>9.2f}{c['peak_in_hold_share']:>9.1%}"
                 f"{c['rms_below_median']:>9.3f}{c['rms_above_median']:>9.3f}"
             )
+    for key, edges in by:
+        how = "quartiles" if edges is None else "bins"
+        print(f"by {key} ({how}; per-axis values by their mean):")
+        print(f"{'lane':<15}{'bin':>20}{'n':>5}{'pass':>7}{'peak med':>10}{'work med':>10}")
+        table.setdefault("by", {})[key] = {}
+        for lane in lanes:
+            try:
+                bins = summarise_by(rows, lane, key, edges)
+            except ValueError as exc:
+                raise SystemExit(f"error: {exc}") from None
+            table["by"][key][lane] = bins
+            for b in bins:
+                span = f"[{b['lo']:.4g}, {b['hi']:.4g}]"
+                if b["n"]:
+                    print(
+                        f"{lane:<15}{span:>20}{b['n']:>5}{b['pass_rate']:>7.1%}"
+                        f"{b['peak_ratio_median']:>10.3f}{b['work_ratio_median']:>10.3f}"
+                    )
+                else:
+                    print(f"{lane:<15}{span:>20}{0:>5}{'-':>7}{'-':>10}{'-':>10}")
     out = args.out
     for lane in [x for x in lanes if x != "fixed"]:
         worst = sorted(rows, key=lambda r: (r[lane]["stable"], -r[lane]["peak_ratio"]))[:5]
