@@ -98,6 +98,14 @@ EXPAND_ASPECT = 1.0
 # for every client of a server.
 STACK_ASPECT = 0.66
 UNSTACK_ASPECT = 0.72
+# Stacked above their arms, the titles still run off a canvas narrower than about 300 px
+# (1024×768 with both columns open: 237 px; a 640 px half-screen window: ~220 px), where
+# the arms stand less than 100 px apart: while any canvas is narrower than CENTER_WIDTH
+# [px], the stacked labels move LABEL_INWARD of the way from their arms to the scene's
+# centre line, back again once every canvas is at least UNCENTER_WIDTH [px] wide.
+CENTER_WIDTH = 300
+UNCENTER_WIDTH = 330
+LABEL_INWARD = 0.8
 LABEL_Z = {"panda": 1.12, "wrist": 0.85}  # [m] the lane labels' anchor above the plinth
 LABEL_STACK = {"panda": 0.4, "wrist": 0.34}  # [m] the right-hand lane's, raised by this
 # each lane's labels: (node name, anchor, font scale)
@@ -114,6 +122,16 @@ def label_height(robot: str, lane: str, stacked: bool) -> float:
     subtitle below); ``stacked``: the right-hand lane's raised (:data:`STACK_ASPECT`)."""
     raised = stacked and lane == "intent"
     return LABEL_Z[robot] + (LABEL_STACK[robot] if raised else 0.0)
+
+
+def label_position(
+    robot: str, lane: str, stacked: bool, centered: bool
+) -> tuple[float, float, float]:
+    """[m] ``lane``'s label anchor in its arm's frame: above the plinth
+    (:func:`label_height`), or, ``centered``, stacked and moved toward the scene's centre
+    line (:data:`CENTER_WIDTH`)."""
+    y = -LANE_Y[lane] * LABEL_INWARD if centered else 0.0
+    return (0.0, y, label_height(robot, lane, stacked or centered))
 
 
 def frame_points(robot: str) -> np.ndarray:
@@ -164,16 +182,17 @@ class _Arms:
         slots = view.session.slots
         self.labels: dict[str, list[Any]] = {}  # per lane: its title and subtitle
         self.stacked: bool = view._labels_stacked  # stack_labels
+        self.centered: bool = view._labels_centered
         for lane, off, acc in zip(self.LANES, self.offsets, accents, strict=True):
             title, subtitle, _blurb, _trade = lane_text(slots[lane])
             root = f"/demo/{lane}"
             sc.add_frame(root, show_axes=False, position=off)
-            z = label_height(robot, lane, self.stacked)
+            at = label_position(robot, lane, self.stacked, self.centered)
             self.labels[lane] = [  # the title above the anchor, the subtitle below it
                 sc.add_label(
                     f"{root}/{name}",
                     text,
-                    position=(0.0, 0.0, z),
+                    position=at,
                     anchor=anchor,
                     font_screen_scale=scale,
                 )
@@ -314,15 +333,16 @@ class _Arms:
         self._last: dict[tuple[int, str], np.ndarray] = {}  # last value written per property
 
     # ---------------------------------------------------------------- geometry
-    def stack_labels(self, stacked: bool) -> None:
+    def stack_labels(self, stacked: bool, centered: bool = False) -> None:
         """Raise the right-hand lane's labels above the left-hand one's (see
-        :data:`STACK_ASPECT`), or bring them down beside it."""
-        if stacked == self.stacked:
+        :data:`STACK_ASPECT`), or bring them down beside it; ``centered``: stacked and
+        moved toward the centre line (:data:`CENTER_WIDTH`)."""
+        if (stacked, centered) == (self.stacked, self.centered):
             return
-        self.stacked = stacked
+        self.stacked, self.centered = stacked, centered
         for lane, handles in self.labels.items():
             for h in handles:
-                h.position = (0.0, 0.0, label_height(self.robot, lane, stacked))
+                h.position = label_position(self.robot, lane, stacked, centered)
 
     @staticmethod
     def wrist_point(angle: float) -> np.ndarray:
@@ -498,6 +518,8 @@ class DemoView:
         self._fitted: dict[int, set[str]] = {}
         self._aspects: dict[int, float] = {}  # per client, its canvas's latest aspect
         self._labels_stacked = False  # _fit_labels
+        self._widths: dict[int, float] = {}  # per client, its canvas's latest width [px]
+        self._labels_centered = False  # _fit_labels
         # the camera positions we set lately, per client, the latest last: a report that
         # still carries one of them (sent before our last framing reached the browser) is
         # not the user's
@@ -607,7 +629,11 @@ class DemoView:
         except (TypeError, ValueError, ZeroDivisionError):
             return
         self._fit_lane_column(cam.client, aspect)
-        self._fit_labels(cid, aspect)
+        try:
+            width: float | None = float(cam.image_width)
+        except (AttributeError, TypeError, ValueError):
+            width = None
+        self._fit_labels(cid, aspect, width)
         seen = np.asarray(cam.position, dtype=float)
         ours = self._ours[cid]  # set with _framed; never empty
         moved = not any(np.allclose(seen, p, atol=1e-3) for p in ours)
@@ -656,22 +682,34 @@ class DemoView:
         except RuntimeError:  # removed: the rebuild's panels are fitted on the next report
             pass
 
-    def _fit_labels(self, client_id: int, aspect: float | None) -> None:
-        """Record ``client_id``'s canvas aspect (None: it left) and stack the lane labels
-        while any canvas is narrower than :data:`STACK_ASPECT`; unstack them once every
-        canvas is at least :data:`UNSTACK_ASPECT` (in between they stay as they are)."""
+    def _fit_labels(self, client_id: int, aspect: float | None, width: float | None = None) -> None:
+        """Record ``client_id``'s canvas aspect and width [px] (aspect None: it left) and
+        stack the lane labels while any canvas is narrower than :data:`STACK_ASPECT`;
+        unstack them once every canvas is at least :data:`UNSTACK_ASPECT` (in between
+        they stay as they are). Likewise move them toward the centre line while any
+        canvas is less than :data:`CENTER_WIDTH` px wide, back from
+        :data:`UNCENTER_WIDTH`."""
         with self._lock:
             if aspect is None:
                 self._aspects.pop(client_id, None)
-            elif math.isfinite(aspect) and aspect > 0.0:
-                self._aspects[client_id] = aspect
+                self._widths.pop(client_id, None)
+            else:
+                if math.isfinite(aspect) and aspect > 0.0:
+                    self._aspects[client_id] = aspect
+                if width is not None and math.isfinite(width) and width > 0.0:
+                    self._widths[client_id] = width
             narrowest = min(self._aspects.values(), default=math.inf)
             if narrowest < STACK_ASPECT:
                 self._labels_stacked = True
             elif narrowest >= UNSTACK_ASPECT:
                 self._labels_stacked = False
+            thinnest = min(self._widths.values(), default=math.inf)
+            if thinnest < CENTER_WIDTH:
+                self._labels_centered = True
+            elif thinnest >= UNCENTER_WIDTH:
+                self._labels_centered = False
             if self.arms is not None:  # (a rebuild holds the lock: these labels are live)
-                self.arms.stack_labels(self._labels_stacked)
+                self.arms.stack_labels(self._labels_stacked, self._labels_centered)
 
     def handle_world(self, handle: np.ndarray) -> np.ndarray | None:
         """Scene position of the handle the human holds (the gizmo's knob for the Panda,

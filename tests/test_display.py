@@ -236,3 +236,55 @@ def test_lane_labels_stack_while_any_canvas_is_narrow(demo) -> None:  # type: ig
     for cid in (880_001, 880_003):
         view._fit_labels(cid, None)
     assert heights()["intent"] == [low, low]
+
+
+def test_lane_labels_move_inward_while_any_canvas_is_too_thin_for_a_title(demo) -> None:  # type: ignore[no-untyped-def]
+    """Below CENTER_WIDTH px a title above its arm runs off the canvas: the labels are
+    stacked and moved LABEL_INWARD of the way to the centre line, back beside their arms
+    once every canvas is at least UNCENTER_WIDTH px wide (between the two they stay);
+    a client that leaves no longer counts, a width of 0 (not reported) is ignored, and a
+    rebuild keeps the layout."""
+    from app.scene import (
+        CENTER_WIDTH,
+        LABEL_INWARD,
+        LABEL_STACK,
+        LABEL_Z,
+        LANE_Y,
+        UNCENTER_WIDTH,
+        UNSTACK_ASPECT,
+    )
+
+    view, _session = demo
+    for cid in list(view._aspects):  # the other tests' fake clients
+        view._fit_labels(cid, None)
+
+    def where() -> dict[str, list[tuple[float, float]]]:
+        assert view.arms is not None
+        return {
+            lane: [(float(h.position[1]), float(h.position[2])) for h in hs]
+            for lane, hs in view.arms.labels.items()
+        }
+
+    low, high = LABEL_Z["panda"], LABEL_Z["panda"] + LABEL_STACK["panda"]
+    beside = {"fixed": [(0.0, low)] * 2, "intent": [(0.0, low)] * 2}
+    inward = {
+        lane: [(pytest.approx(-LANE_Y[lane] * LABEL_INWARD), pytest.approx(z))] * 2
+        for lane, z in (("fixed", low), ("intent", high))
+    }
+    wide = UNSTACK_ASPECT + 0.05  # an aspect that alone would not stack them
+    view._fit_labels(880_011, wide, 1200.0)
+    assert where() == beside
+    view._fit_labels(880_012, wide, CENTER_WIDTH - 60.0)  # a thin canvas joins
+    assert where() == inward
+    view._fit_labels(880_012, wide, (CENTER_WIDTH + UNCENTER_WIDTH) / 2)  # in between
+    assert where() == inward
+    view._fit_labels(880_012, wide, UNCENTER_WIDTH + 10.0)
+    assert where() == beside
+    view._fit_labels(880_012, wide, 0.0)  # no width reported: the last one stands
+    assert where() == beside
+    view._fit_labels(880_012, wide, CENTER_WIDTH - 60.0)
+    view.rebuild()  # the new labels are moved too
+    assert where() == inward
+    view._fit_labels(880_012, None)  # it left: only the wide client counts
+    assert where() == beside
+    view._fit_labels(880_011, None)

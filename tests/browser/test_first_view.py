@@ -21,7 +21,7 @@ import pytest
 
 from app.controls import PARAM_FIELDS
 from app.framing import project
-from app.scene import LANE_Y, camera_for, label_height
+from app.scene import LANE_Y, camera_for, label_position
 from app.viz_assets import FIXED, INTENT
 
 from ..helpers import http_get, http_send
@@ -78,10 +78,13 @@ def _arm_pixels_near(img: np.ndarray, px: np.ndarray, color: tuple[int, ...], r:
 
 
 def _check_arms_on_screen(
-    page: Any, server: Any, png: str, stacked: bool = False
+    page: Any, server: Any, png: str, stacked: bool = False, centered: bool = False
 ) -> dict[str, Any]:
     """Both arms and both lane labels where the server's framing puts them; ``stacked``:
-    the right-hand lane's labels raised (app.scene.STACK_ASPECT)."""
+    the right-hand lane's labels raised (app.scene.STACK_ASPECT); ``centered``: stacked
+    and moved toward the centre line (app.scene.CENTER_WIDTH). A plinth must show 100
+    pixels of its accent in a view at least 500 px wide, fewer in proportion to its area
+    in a narrower one (a 240 px view draws it at a quarter of the area)."""
     from PIL import Image
 
     canvas = _view_canvas(page)
@@ -93,7 +96,7 @@ def _check_arms_on_screen(
     for lane, accent in (("fixed", FIXED), ("intent", INTENT)):
         off = np.array([0.0, LANE_Y[lane], 0.0])
         tcp = np.asarray(state["lanes"][lane]["x"], dtype=float) + off
-        label = off + np.array([0.0, 0.0, label_height(robot, lane, stacked)])
+        label = off + np.array(label_position(robot, lane, stacked, centered))
         pts = np.array([off, tcp, label])  # plinth, handle, label anchor
         px = project(pts, pos, look, math.radians(75.0), canvas["width"], canvas["height"])
         px = px + np.array([canvas["x"], canvas["y"]])
@@ -105,7 +108,8 @@ def _check_arms_on_screen(
         text = _text_pixels_above(img, px[2])
         found[lane] = {"plinth_px": px[0].round().tolist(), "accent_pixels": n,
                        "label_px": px[2].round().tolist(), "label_text_pixels": text}  # fmt: skip
-        assert n > 100, f"the {lane} arm's plinth is not where the camera puts it: {found}"
+        need = 100 * min(1.0, canvas["width"] / 500) ** 2
+        assert n > need, f"the {lane} arm's plinth is not where the camera puts it: {found}"
         assert text > 40, f"the {lane} lane's label is not drawn where expected: {found}"
     return found
 
@@ -202,7 +206,10 @@ def test_1024x768_minimizes_the_lane_column_until_the_user_expands_it(  # type: 
     """Between two 390 px columns a 1024 px window leaves a 3D view of ~240 px, where the
     lane labels overlap (app.scene.NARROW_ASPECT): the lane column starts minimized to its
     rail, the view is wide and frames both arms with their labels. Expanded by the user,
-    it stays expanded, also after the view is framed again."""
+    it stays expanded, also after the view is framed again, and the labels, stacked and
+    moved inward (app.scene.CENTER_WIDTH), stay inside the narrow view."""
+    from PIL import Image
+
     http_send(server.api + "/api/reset", "POST")
     page = _open(new_page, server.view, 1024, 768)
     _close_toast(page)
@@ -221,9 +228,23 @@ def test_1024x768_minimizes_the_lane_column_until_the_user_expands_it(  # type: 
     )
     page.get_by_role("button", name="Reset view").click()  # new camera reports
     page.wait_for_timeout(4000)
-    page.screenshot(path=str(artifacts / "first_view_1024_expanded.png"), timeout=VIEW_TIMEOUT_MS)
-    assert _view_canvas(page)["width"] < 400  # still the user's layout: both columns open
+    shot = artifacts / "first_view_1024_expanded.png"
+    page.screenshot(path=str(shot), timeout=VIEW_TIMEOUT_MS)
+    canvas = _view_canvas(page)
+    assert canvas["width"] < 400  # still the user's layout: both columns open
     assert page.get_by_role("button", name="Expand column").count() == 0
+    # ~240 px: the labels are stacked and moved inward (app.scene.CENTER_WIDTH), so no
+    # title runs off the canvas: no text pixel in its outermost columns at their rows
+    found = _check_arms_on_screen(page, server, str(shot), stacked=True, centered=True)
+    img = np.asarray(Image.open(shot).convert("RGB")).astype(int)
+    x0, x1 = math.ceil(canvas["x"]) + 1, int(canvas["x"] + canvas["width"]) - 2
+    for lane in ("fixed", "intent"):
+        y = int(found[lane]["label_px"][1])
+        band = img[max(y - 28, 0) : y + 22]
+        edges = np.concatenate([band[:, x0 : x0 + 4], band[:, x1 - 4 : x1]], axis=1)
+        dark = int(np.count_nonzero(edges.sum(axis=2) < 200))
+        print(lane, "label at", found[lane]["label_px"], "text pixels at the edges:", dark)
+        assert dark == 0, f"the {lane} lane's label runs off the {canvas['width']:.0f} px canvas"
     page.close()
 
 
