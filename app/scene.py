@@ -333,7 +333,7 @@ class _Arms:
         self._last: dict[tuple[int, str], np.ndarray] = {}  # last value written per property
 
     # ---------------------------------------------------------------- geometry
-    def stack_labels(self, stacked: bool, centered: bool = False) -> None:
+    def stack_labels(self, stacked: bool, centered: bool) -> None:
         """Raise the right-hand lane's labels above the left-hand one's (see
         :data:`STACK_ASPECT`), or bring them down beside it; ``centered``: stacked and
         moved toward the centre line (:data:`CENTER_WIDTH`)."""

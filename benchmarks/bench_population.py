@@ -26,7 +26,8 @@ bins that ``--by KEY=E0,E1,...`` gives by their edges (:func:`summarise_by`):
         --lanes fixed,intent_robust --set metrics.compare_model_based=false \
         --by sensor.noise_std=0,0.25,0.5,0.75,1 --by limb.M_H
 
-Each row of ``population.json`` keeps its subject's drawn numbers under ``values``.
+``population.json`` keeps the bins under ``by`` (key, lane) and each subject's drawn
+numbers in its row, under ``values``.
 
 A finding, not a target: it prints what it measured. Subjects run in a pool of worker
 processes (``--workers``, default: one per core)."""
@@ -100,6 +101,13 @@ def subject_value(row: dict[str, Any], key: str) -> float | None:
     return float(np.mean(v))
 
 
+def check_edges(key: str, edges: list[float]) -> None:
+    """Raise ValueError unless ``edges`` are at least two finite bin edges, each above the
+    last (``--by KEY=E0,E1,...``)."""
+    if len(edges) < 2 or not all(np.isfinite(edges)) or any(b <= a for a, b in pairwise(edges)):
+        raise ValueError(f"--by {key}: needs at least two finite edges, each above the last")
+
+
 def summarise_by(
     rows: list[dict[str, Any]], lane: str, key: str, edges: list[float] | None = None
 ) -> list[dict[str, Any]]:
@@ -119,8 +127,7 @@ def summarise_by(
         groups = [g for g in np.array_split(order, 4) if g.size]
         bounds = [(float(vals[g].min()), float(vals[g].max())) for g in groups]
     else:
-        if len(edges) < 2 or any(b <= a for a, b in pairwise(edges)):
-            raise ValueError(f"--by {key}: edges must rise, at least two, got {edges}")
+        check_edges(key, edges)
         bounds = list(pairwise(edges))
         last = len(bounds) - 1
         groups = [
@@ -151,8 +158,7 @@ def _parse_by(spec: str) -> tuple[str, list[float] | None]:
         edges = [float(e) for e in rest.split(",")]
     except ValueError:
         raise ValueError(f"--by {spec}: edges must be numbers, e.g. {key}=0,0.5,1") from None
-    if len(edges) < 2 or not all(np.isfinite(edges)) or any(b <= a for a, b in pairwise(edges)):
-        raise ValueError(f"--by {spec}: needs at least two finite edges, each above the last")
+    check_edges(key, edges)
     return key, edges
 
 
@@ -314,17 +320,18 @@ def main() -> None:
                 f"{c['raw_over_lowpass_median']:>9.2f}{c['peak_in_hold_share']:>9.1%}"
                 f"{c['rms_below_median']:>9.3f}{c['rms_above_median']:>9.3f}"
             )
+    by_table: dict[str, dict[str, list[dict[str, Any]]]] = {}  # key -> lane -> bins
     for key, edges in by:
         how = "quartiles" if edges is None else "bins"
         print(f"by {key} ({how}; per-axis values by their mean):")
         print(f"{'lane':<15}{'bin':>20}{'n':>5}{'pass':>7}{'peak med':>10}{'work med':>10}")
-        table.setdefault("by", {})[key] = {}
+        by_table[key] = {}
         for lane in lanes:
             try:
                 bins = summarise_by(rows, lane, key, edges)
             except ValueError as exc:
                 raise SystemExit(f"error: {exc}") from None
-            table["by"][key][lane] = bins
+            by_table[key][lane] = bins
             for b in bins:
                 span = f"[{b['lo']:.4g}, {b['hi']:.4g}]"
                 if b["n"]:
@@ -354,7 +361,8 @@ def main() -> None:
                 )
     if out:
         atomic_write_text(
-            out / "population.json", json.dumps({"summary": table, "rows": rows}, indent=1)
+            out / "population.json",
+            json.dumps({"summary": table, "by": by_table, "rows": rows}, indent=1),
         )
 
 
