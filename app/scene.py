@@ -41,7 +41,7 @@ from __future__ import annotations
 import math
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, Literal
 
 import numpy as np
@@ -106,6 +106,16 @@ UNSTACK_ASPECT = 0.72
 CENTER_WIDTH = 300
 UNCENTER_WIDTH = 330
 LABEL_INWARD = 0.8
+# Centred, a title still runs off a canvas narrower than itself (a 600 px window: ~165 px;
+# "Robust intention estimation" is 195 px at its font scale): there the lane labels'
+# fonts shrink so that the widest label, estimated at LABEL_PX_PER_CHAR [px] per
+# character at font scale 1 (headless Chromium, December 2026: 5.4-5.7), takes at most
+# LABEL_FIT of the thinnest canvas; not below MIN_LABEL_SCALE of their size, in steps of
+# LABEL_SCALE_STEP (so a resize by a few pixels does not rewrite every label).
+LABEL_PX_PER_CHAR = 5.8
+LABEL_FIT = 0.9
+MIN_LABEL_SCALE = 0.5
+LABEL_SCALE_STEP = 0.05
 LABEL_Z = {"panda": 1.12, "wrist": 0.85}  # [m] the lane labels' anchor above the plinth
 LABEL_STACK = {"panda": 0.4, "wrist": 0.34}  # [m] the right-hand lane's, raised by this
 # each lane's labels: (node name, anchor, font scale)
@@ -132,6 +142,18 @@ def label_position(
     line (:data:`CENTER_WIDTH`)."""
     y = -LANE_Y[lane] * LABEL_INWARD if centered else 0.0
     return (0.0, y, label_height(robot, lane, stacked or centered))
+
+
+def label_scale(width: float, labels: Sequence[tuple[str, float]]) -> float:
+    """Factor on the lane labels' font scales for a canvas ``width`` [px] wide, given the
+    labels as ``(text, font scale)``: 1 where the widest fits in :data:`LABEL_FIT` of it,
+    else the largest multiple of :data:`LABEL_SCALE_STEP` that fits, at least
+    :data:`MIN_LABEL_SCALE` (an unknown width, ``inf``: 1)."""
+    widest = max((len(text) * LABEL_PX_PER_CHAR * scale for text, scale in labels), default=0.0)
+    if widest <= 0.0 or not width * LABEL_FIT < widest:
+        return 1.0
+    steps = math.floor(width * LABEL_FIT / widest / LABEL_SCALE_STEP + 1e-9)
+    return max(MIN_LABEL_SCALE, min(1.0, steps * LABEL_SCALE_STEP))
 
 
 def frame_points(robot: str) -> np.ndarray:
@@ -183,6 +205,11 @@ class _Arms:
         self.labels: dict[str, list[Any]] = {}  # per lane: its title and subtitle
         self.stacked: bool = view._labels_stacked  # stack_labels
         self.centered: bool = view._labels_centered
+        self.texts: list[tuple[str, float]] = []  # every lane label: (text, font scale)
+        for lane in self.LANES:
+            texts = lane_text(slots[lane])[:2]
+            self.texts += zip(texts, (s for _n, _a, s in LANE_LABEL_STYLE), strict=True)
+        self.scale = label_scale(view._label_width, self.texts)  # stack_labels
         for lane, off, acc in zip(self.LANES, self.offsets, accents, strict=True):
             title, subtitle, _blurb, _trade = lane_text(slots[lane])
             root = f"/demo/{lane}"
@@ -194,7 +221,7 @@ class _Arms:
                     text,
                     position=at,
                     anchor=anchor,
-                    font_screen_scale=scale,
+                    font_screen_scale=scale * self.scale,
                 )
                 for (name, anchor, scale), text in zip(
                     LANE_LABEL_STYLE, (title, subtitle), strict=True
@@ -333,10 +360,17 @@ class _Arms:
         self._last: dict[tuple[int, str], np.ndarray] = {}  # last value written per property
 
     # ---------------------------------------------------------------- geometry
-    def stack_labels(self, stacked: bool, centered: bool) -> None:
+    def stack_labels(self, stacked: bool, centered: bool, width: float) -> None:
         """Raise the right-hand lane's labels above the left-hand one's (see
         :data:`STACK_ASPECT`), or bring them down beside it; ``centered``: stacked and
-        moved toward the centre line (:data:`CENTER_WIDTH`)."""
+        moved toward the centre line (:data:`CENTER_WIDTH`); their fonts scaled for a
+        canvas ``width`` [px] wide (:func:`label_scale`)."""
+        scale = label_scale(width, self.texts)
+        if scale != self.scale:
+            self.scale = scale
+            for handles in self.labels.values():
+                for h, (_name, _anchor, base) in zip(handles, LANE_LABEL_STYLE, strict=True):
+                    h.font_screen_scale = base * scale
         if (stacked, centered) == (self.stacked, self.centered):
             return
         self.stacked, self.centered = stacked, centered
@@ -520,6 +554,7 @@ class DemoView:
         self._labels_stacked = False  # _fit_labels
         self._widths: dict[int, float] = {}  # per client, its canvas's latest width [px]
         self._labels_centered = False  # _fit_labels
+        self._label_width = math.inf  # [px] the thinnest canvas, for the labels' fonts
         # the camera positions we set lately, per client, the latest last: a report that
         # still carries one of them (sent before our last framing reached the browser) is
         # not the user's
@@ -688,7 +723,8 @@ class DemoView:
         unstack them once every canvas is at least :data:`UNSTACK_ASPECT` (in between
         they stay as they are). Likewise move them toward the centre line while any
         canvas is less than :data:`CENTER_WIDTH` px wide, back from
-        :data:`UNCENTER_WIDTH`."""
+        :data:`UNCENTER_WIDTH`, and shrink their fonts for the thinnest canvas
+        (:func:`label_scale`)."""
         with self._lock:
             if aspect is None:
                 self._aspects.pop(client_id, None)
@@ -708,8 +744,11 @@ class DemoView:
                 self._labels_centered = True
             elif thinnest >= UNCENTER_WIDTH:
                 self._labels_centered = False
+            self._label_width = thinnest
             if self.arms is not None:  # (a rebuild holds the lock: these labels are live)
-                self.arms.stack_labels(self._labels_stacked, self._labels_centered)
+                self.arms.stack_labels(
+                    self._labels_stacked, self._labels_centered, self._label_width
+                )
 
     def handle_world(self, handle: np.ndarray) -> np.ndarray | None:
         """Scene position of the handle the human holds (the gizmo's knob for the Panda,

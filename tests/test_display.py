@@ -288,3 +288,58 @@ def test_lane_labels_move_inward_while_any_canvas_is_too_thin_for_a_title(demo) 
     view._fit_labels(880_012, None)  # it left: only the wide client counts
     assert where() == beside
     view._fit_labels(880_011, None)
+
+
+def test_label_scale_fits_the_widest_label_in_steps() -> None:
+    """label_scale: 1 while the widest label fits LABEL_FIT of the canvas; below, the
+    largest step that fits, never under MIN_LABEL_SCALE; an unknown width (inf) is 1."""
+    from app.scene import (
+        LABEL_FIT,
+        LABEL_PX_PER_CHAR,
+        LABEL_SCALE_STEP,
+        MIN_LABEL_SCALE,
+        label_scale,
+    )
+
+    labels = [("x" * 20, 1.35), ("y" * 30, 0.9)]  # 20·1.35 = 27 < 30·0.9 = 27.0: a tie
+    widest = 30 * 0.9 * LABEL_PX_PER_CHAR
+    assert label_scale(float("inf"), labels) == 1.0
+    assert label_scale(widest / LABEL_FIT, labels) == 1.0
+    assert label_scale(widest / LABEL_FIT * 2.0, labels) == 1.0  # never grows
+    for frac in (0.97, 0.8, 0.61, 0.55):
+        k = label_scale(widest / LABEL_FIT * frac, labels)
+        assert k * widest <= widest * frac + 1e-9  # fits
+        assert (k + LABEL_SCALE_STEP) * widest > widest * frac  # the largest step that does
+        assert k == pytest.approx(round(k / LABEL_SCALE_STEP) * LABEL_SCALE_STEP)
+    assert label_scale(widest / LABEL_FIT * 0.2, labels) == MIN_LABEL_SCALE
+    assert label_scale(100.0, []) == 1.0
+
+
+def test_lane_label_fonts_shrink_for_the_thinnest_canvas(demo) -> None:  # type: ignore[no-untyped-def]
+    """A canvas too thin for the centred titles shrinks every lane label's font by the
+    same factor (label_scale of the thinnest canvas); a rebuild keeps it; once the thin
+    client leaves, the labels are back at their own sizes."""
+    from app.scene import LANE_LABEL_STYLE, UNSTACK_ASPECT, label_scale
+
+    view, _session = demo
+    for cid in list(view._aspects):  # the other tests' fake clients
+        view._fit_labels(cid, None)
+
+    def fonts() -> list[float]:
+        assert view.arms is not None
+        return [float(h.font_screen_scale) for hs in view.arms.labels.values() for h in hs]
+
+    base = [s for _n, _a, s in LANE_LABEL_STYLE] * 2
+    wide = UNSTACK_ASPECT + 0.05
+    view._fit_labels(880_021, wide, 1200.0)
+    assert fonts() == pytest.approx(base)
+    view._fit_labels(880_022, wide, 160.0)  # a 600 px window's view
+    assert view.arms is not None
+    k = label_scale(160.0, view.arms.texts)
+    assert k < 0.95  # the robust lane's title does not fit 160 px at its own size
+    assert fonts() == pytest.approx([b * k for b in base])
+    view.rebuild()
+    assert fonts() == pytest.approx([b * k for b in base])
+    view._fit_labels(880_022, None)
+    assert fonts() == pytest.approx(base)
+    view._fit_labels(880_021, None)

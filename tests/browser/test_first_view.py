@@ -122,6 +122,11 @@ def _close_toast(page: Any) -> None:
             close.nth(i).click(timeout=2000)
         except Exception:  # already gone
             pass
+    # in a window narrower than the notice, clicking its button scrolled viser's root
+    # element sideways (600×720: by 73 px), which a user who closes it sees too
+    page.evaluate(
+        "() => document.querySelectorAll('*').forEach(e => { if (e.scrollLeft) e.scrollLeft = 0; })"
+    )
 
 
 def _input_for(page: Any, label: str) -> Any:
@@ -208,8 +213,6 @@ def test_1024x768_minimizes_the_lane_column_until_the_user_expands_it(  # type: 
     rail, the view is wide and frames both arms with their labels. Expanded by the user,
     it stays expanded, also after the view is framed again, and the labels, stacked and
     moved inward (app.scene.CENTER_WIDTH), stay inside the narrow view."""
-    from PIL import Image
-
     http_send(server.api + "/api/reset", "POST")
     page = _open(new_page, server.view, 1024, 768)
     _close_toast(page)
@@ -236,7 +239,16 @@ def test_1024x768_minimizes_the_lane_column_until_the_user_expands_it(  # type: 
     # ~240 px: the labels are stacked and moved inward (app.scene.CENTER_WIDTH), so no
     # title runs off the canvas: no text pixel in its outermost columns at their rows
     found = _check_arms_on_screen(page, server, str(shot), stacked=True, centered=True)
-    img = np.asarray(Image.open(shot).convert("RGB")).astype(int)
+    _assert_labels_inside(str(shot), canvas, found)
+    page.close()
+
+
+def _assert_labels_inside(png: str, canvas: dict[str, float], found: dict[str, Any]) -> None:
+    """No text pixel in the canvas's outermost columns at the lane labels' rows (found by
+    _check_arms_on_screen): no title or subtitle runs off the view."""
+    from PIL import Image
+
+    img = np.asarray(Image.open(png).convert("RGB")).astype(int)
     x0, x1 = math.ceil(canvas["x"]) + 1, int(canvas["x"] + canvas["width"]) - 2
     for lane in ("fixed", "intent"):
         y = int(found[lane]["label_px"][1])
@@ -245,6 +257,27 @@ def test_1024x768_minimizes_the_lane_column_until_the_user_expands_it(  # type: 
         dark = int(np.count_nonzero(edges.sum(axis=2) < 200))
         print(lane, "label at", found[lane]["label_px"], "text pixels at the edges:", dark)
         assert dark == 0, f"the {lane} lane's label runs off the {canvas['width']:.0f} px canvas"
+
+
+def test_600x720_shrinks_the_lane_labels_to_the_thin_view(  # type: ignore[no-untyped-def]
+    server, new_page, artifacts
+) -> None:
+    """A 600 px window leaves the 3D view ~165 px between the controls and the lane
+    column's rail, narrower than the robust lane's title: the labels are stacked, moved
+    inward and drawn smaller (app.scene.label_scale), and none runs off the view."""
+    from app.scene import CENTER_WIDTH
+
+    http_send(server.api + "/api/reset", "POST")
+    page = _open(new_page, server.view, 600, 720)
+    _close_toast(page)
+    page.wait_for_timeout(4000)  # the canvas is reported and the labels refitted
+    canvas = _view_canvas(page)
+    print("canvas:", canvas)
+    assert canvas["width"] < min(CENTER_WIDTH, 220), canvas  # the case this test is about
+    shot = artifacts / "first_view_600_shrunk.png"
+    page.screenshot(path=str(shot), timeout=VIEW_TIMEOUT_MS)
+    found = _check_arms_on_screen(page, server, str(shot), stacked=True, centered=True)
+    _assert_labels_inside(str(shot), canvas, found)
     page.close()
 
 
