@@ -76,6 +76,22 @@ FRAME_BOX = {
     "wrist": ((-0.25, -0.8, 0.0), (0.45, 0.8, 1.0)),
 }
 DEFAULT_ASPECT = 578 / 768  # the 3D canvas between the side panels at 1366×768
+# In a window narrower than about 576 CSS px (a phone held upright) viser lays its
+# controls over the 3D view: a 266 px wide panel at the right from 40 % of the height
+# down (measured in headless Chromium at 375×667, 540×800 and 575×800, December 2026;
+# 590 px wide: the desktop layout). The camera report gives the canvas's drawing-buffer
+# size, not the window's CSS width, so the rule is by shape: a canvas narrower than
+# PORTRAIT_ASPECT (phones upright: 0.45-0.59 in a browser, below the bars) frames the
+# arms in its top TOP_WINDOW, whose bottom fill margin ends above that panel; so does a
+# narrow desktop canvas (beside both columns: 0.2-0.35), where the arms move up at the
+# same size. The camera is tilted, not moved, so the arms are seen from the same side;
+# the price is size on the squarer canvases: the scene (with its raised titles) is
+# drawn 0.77-1.0 of the width a full-canvas framing gives it at aspect 0.46-0.56,
+# 0.73-0.84 at 0.59 (tests/test_framing.py); canvases from 0.6 (800×600 with the lane
+# column on its rail: 0.61) are framed as before.
+PORTRAIT_ASPECT = 0.6
+TOP_WINDOW = 0.45
+TITLE_HEIGHT = 0.12  # [m] a raised title's text above its anchor, at a phone's scale
 FRAME_SETTLE_S = 4.0  # [s] after connecting, the view is framed again on every report
 OURS_KEPT = 8  # camera positions remembered per client (our recent framings)
 MAX_AUTO_REFRAMES = 6  # per client, while settling (a resize under our view: always)
@@ -174,9 +190,32 @@ def _light(scene: Any) -> None:
     )
 
 
+def view_rows(aspect: float) -> tuple[float, float]:
+    """The band of a canvas of ``aspect`` (width/height) that the arms are framed in, as
+    ``rows`` of :func:`app.framing.frame` (-1 its bottom, 1 its top): its top
+    :data:`TOP_WINDOW` on a portrait canvas (:data:`PORTRAIT_ASPECT`), else all of it."""
+    if aspect < PORTRAIT_ASPECT:
+        return (1.0 - 2.0 * TOP_WINDOW, 1.0)
+    return (-1.0, 1.0)
+
+
+def framed_points(robot: str, aspect: float) -> np.ndarray:
+    """(N, 3) [m] what a canvas of ``aspect`` frames: ``FRAME_BOX``'s corners, and on a
+    portrait canvas (:func:`view_rows`), narrower than STACK_ASPECT so its labels are
+    stacked, the raised titles above the box too (their anchors and TITLE_HEIGHT)."""
+    pts = frame_points(robot)
+    if view_rows(aspect) == (-1.0, 1.0):
+        return pts
+    top = label_height(robot, "intent", True) + TITLE_HEIGHT
+    return np.vstack([pts, [[0.0, LANE_Y[lane], top] for lane in LANE_Y]])
+
+
 def camera_for(robot: str, fov_v: float, aspect: float) -> tuple[np.ndarray, np.ndarray]:
-    """``(position, look_at)`` framing both arms of ``robot`` on a canvas of ``aspect``."""
-    return frame(frame_points(robot), np.asarray(VIEW_DIRECTION[robot]), fov_v, aspect)
+    """``(position, look_at)`` framing both arms of ``robot`` (:func:`framed_points`) on
+    a canvas of ``aspect``, in its :func:`view_rows`."""
+    direction = np.asarray(VIEW_DIRECTION[robot])
+    pts = framed_points(robot, aspect)
+    return frame(pts, direction, fov_v, aspect, rows=view_rows(aspect))
 
 
 def _f(v: Any) -> np.ndarray | None:

@@ -121,14 +121,16 @@ def test_a_canvas_reshaped_under_an_unmoved_view_is_always_framed_again(demo) ->
     from app.scene import FRAME_SETTLE_S, MAX_AUTO_REFRAMES, camera_for
 
     view, _session = demo
-    client = _FakeClient(990_001, 0.9)  # narrow canvases: the framing depends on the width
+    # canvases between PORTRAIT_ASPECT and the scene's own shape: the framing depends on
+    # the width (on portrait ones it is framed in the top TOP_WINDOW by its height)
+    client = _FakeClient(990_001, 1.3)
     cam = client.camera
     view.reset_view(client)
     aspect0, since = view._framed[client.client_id]
     view._framed[client.client_id] = (aspect0, since - 10 * FRAME_SETTLE_S)  # settled
     for k in range(MAX_AUTO_REFRAMES + 3):
         before = cam.position
-        cam.aspect = 0.9 * 0.93 ** (k + 1)
+        cam.aspect = 1.3 * 0.95 ** (k + 1)
         view._camera_moved(cam)
         want, _ = camera_for("panda", cam.fov, cam.aspect)
         assert cam.position == pytest.approx(tuple(want)), k

@@ -78,7 +78,12 @@ def _arm_pixels_near(img: np.ndarray, px: np.ndarray, color: tuple[int, ...], r:
 
 
 def _check_arms_on_screen(
-    page: Any, server: Any, png: str, stacked: bool = False, centered: bool = False
+    page: Any,
+    server: Any,
+    png: str,
+    stacked: bool = False,
+    centered: bool = False,
+    min_text: int = 40,
 ) -> dict[str, Any]:
     """Both arms and both lane labels where the server's framing puts them; ``stacked``:
     the right-hand lane's labels raised (app.scene.STACK_ASPECT); ``centered``: stacked
@@ -110,7 +115,7 @@ def _check_arms_on_screen(
                        "label_px": px[2].round().tolist(), "label_text_pixels": text}  # fmt: skip
         need = 100 * min(1.0, canvas["width"] / 500) ** 2
         assert n > need, f"the {lane} arm's plinth is not where the camera puts it: {found}"
-        assert text > 40, f"the {lane} lane's label is not drawn where expected: {found}"
+        assert text > min_text, f"the {lane} lane's label is not drawn where expected: {found}"
     return found
 
 
@@ -276,7 +281,8 @@ def test_600x720_shrinks_the_lane_labels_to_the_thin_view(  # type: ignore[no-un
     assert canvas["width"] < min(CENTER_WIDTH, 220), canvas  # the case this test is about
     shot = artifacts / "first_view_600_shrunk.png"
     page.screenshot(path=str(shot), timeout=VIEW_TIMEOUT_MS)
-    found = _check_arms_on_screen(page, server, str(shot), stacked=True, centered=True)
+    # (the shrunk labels' thinner strokes leave fewer pixels dark enough to count)
+    found = _check_arms_on_screen(page, server, str(shot), stacked=True, centered=True, min_text=15)
     _assert_labels_inside(str(shot), canvas, found)
     page.close()
 
@@ -306,4 +312,40 @@ def test_800x600_stacks_the_lane_labels(server, new_page, artifacts) -> None:  #
     dark = [int(np.count_nonzero(img[y, max(x0, 0) : x1].sum(axis=1) < 200)) for y in rows]
     print("label anchors:", fixed, intent, "dark pixels per row:", dark)
     assert dark and min(dark) == 0, "the lane labels touch or overlap"
+    page.close()
+
+
+def test_a_phone_upright_shows_both_arms_above_vipers_panel(  # type: ignore[no-untyped-def]
+    server, new_page, artifacts
+) -> None:
+    """Below ~576 px viser lays its controls over the 3D view, at the right from 40 % of
+    the height down: on a portrait canvas (app.scene.PORTRAIT_ASPECT) the arms are
+    framed in the top of the view (app.scene.TOP_WINDOW), so both plinths, handles and
+    labels are on screen and none of them under that panel."""
+    from app.scene import PORTRAIT_ASPECT
+
+    http_send(server.api + "/api/reset", "POST")
+    page = _open(new_page, server.view, 390, 660)
+    _close_toast(page)
+    page.wait_for_timeout(4000)  # framed again for the reported canvas
+    canvas = _view_canvas(page)
+    print("canvas:", canvas)
+    assert canvas["width"] == pytest.approx(390, abs=2)  # the phone layout: the whole window
+    assert canvas["width"] / canvas["height"] < PORTRAIT_ASPECT
+    panel = page.evaluate(
+        "() => [...document.querySelectorAll('.mantine-Paper-root')]"
+        ".filter(e => getComputedStyle(e).position === 'fixed')"
+        ".map(e => { const r = e.getBoundingClientRect(); return [r.x, r.y, r.width, r.height]; })"
+        ".sort((a, b) => b[2] * b[3] - a[2] * a[3])[0]"
+    )
+    print("viser's panel:", panel)
+    assert panel is not None and panel[1] > 0.3 * canvas["height"], panel
+    shot = artifacts / "first_view_390_phone.png"
+    page.screenshot(path=str(shot), timeout=VIEW_TIMEOUT_MS)
+    found = _check_arms_on_screen(page, server, str(shot), stacked=True)
+    x, y, w, h = panel
+    for lane, at in found.items():
+        for name in ("plinth_px", "label_px"):
+            px, py = at[name]
+            assert not (x <= px <= x + w and y <= py <= y + h), (lane, name, at, panel)
     page.close()
