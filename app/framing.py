@@ -21,13 +21,16 @@ def _basis(position: np.ndarray, look_at: np.ndarray, up: np.ndarray) -> tuple[n
     return right, cam_up, back
 
 
+FILL = 0.9  # the share of the canvas's (or band's) half-extent the framed points use
+
+
 def frame(
     points: np.ndarray,
     direction: np.ndarray,
     fov_v: float,
     aspect: float,
     up: np.ndarray = np.array([0.0, 0.0, 1.0]),  # noqa: B008
-    fill: float = 0.9,
+    fill: float = FILL,
     rows: tuple[float, float] = (-1.0, 1.0),
 ) -> tuple[np.ndarray, np.ndarray]:
     """``(position, look_at)`` of a camera that sees the centre of the bounding box of
@@ -35,13 +38,14 @@ def frame(
     along it), as close as it can be while every point projects inside ``fill`` of the
     half-width of a canvas with ``aspect`` = width/height and vertical field of view
     ``fov_v`` [rad], and inside ``fill`` of the half-height of the band ``rows`` =
-    ``(y0, y1)`` of the canvas's height (normalised: -1 its bottom edge, 1 its top). For
-    the whole height, the default, the camera looks at the centre; for a band above or
-    below the middle it is tilted (not moved) so that the centre projects to the band's
-    middle, and the scene is seen from the same side as on the whole canvas. The tilt,
-    atan(cy·tan(fov_v/2)) for the band's middle cy, must not take the view past straight
-    down or up (a ValueError): our views look 19-21° down, a top band tilts them ~23°
-    further."""
+    ``(y0, y1)`` of the canvas's height (normalised: -1 its bottom edge, 1 its top),
+    and at least 0.1 m in front of it. For a band centred on the middle (the default:
+    the whole height) the camera looks at the centre; for a band above or below the
+    middle it is tilted (not moved) by atan(cy·tan(fov_v/2)), cy the band's middle, so
+    that the centre projects to the band's middle and the scene is seen from the same
+    side as on the whole canvas. A tilt that would take the view past straight down or
+    up is refused (ValueError): our views look 19-21° down, a top band tilts them about
+    23° further."""
     y0, y1 = (float(v) for v in rows)
     if not -1.0 <= y0 < y1 <= 1.0:
         raise ValueError(f"rows {rows} is not (y0, y1) with -1 <= y0 < y1 <= 1")
@@ -52,42 +56,21 @@ def frame(
     right, cam_up, back = _basis(centre + d, centre, up)
     ty = math.tan(fov_v / 2)
     tx = ty * aspect
+    cy, hy = (y0 + y1) / 2, (y1 - y0) / 2 * fill
+    t = cy * ty  # the tilt's tangent: the camera looks along -(back + t·cam_up)
+    if np.dot(np.cross(up, back + t * cam_up), right) <= 1e-9:
+        raise ValueError(f"cannot frame the points in rows {rows} from {direction}: the tilt")
     rel = pts - centre
     a, b, e = rel @ right, rel @ cam_up, rel @ back
-    in_front = float(np.max(e)) + 0.1  # every point in front of the camera
-    cy, hy = (y0 + y1) / 2, (y1 - y0) / 2 * fill
-    if cy == 0.0:
-        # a point at depth (dist - e) fits if |a| <= tx·fill·(dist - e), |b| <= ty·hy·(...)
-        dist = float(np.max(e + np.maximum(np.abs(a) / (tx * fill), np.abs(b) / (ty * hy))))
-        dist = max(dist, in_front)
-        return centre + back * dist, centre
-
-    def camera(dist: float) -> tuple[np.ndarray, np.ndarray]:
-        # looking at a point below (cy > 0) the centre by cy·ty·dist, across the view
-        # direction: the centre is then seen at atan(cy·ty) above the axis, at row cy
-        position = centre + back * dist
-        return position, centre - cam_up * (cy * ty * dist)
-
-    def slack(dist: float) -> float:
-        """Largest projected offset over the allowed one (<= 1: every point fits)."""
-        position, look_at = camera(dist)
-        n = _normalised(pts, position, look_at, fov_v, aspect, up)
-        if not np.all(np.isfinite(n)):
-            return math.inf
-        return float(np.max(np.maximum(np.abs(n[:, 0]) / fill, np.abs(n[:, 1] - cy) / hy)))
-
-    lo = hi = in_front
-    for _ in range(100):  # the projected offsets shrink as the camera backs away
-        if slack(hi) <= 1.0:
-            break
-        lo, hi = hi, 2.0 * hi
-    else:  # a tilt past straight up or down flips the view: no distance fits
-        raise ValueError(f"cannot frame the points in rows {rows} from {direction}")
-    if hi > lo:
-        for _ in range(60):
-            mid = 0.5 * (lo + hi)
-            lo, hi = (lo, mid) if slack(mid) <= 1.0 else (mid, hi)
-    return camera(hi)
+    # With the camera at centre + back·D, a point (a, b, e) in (right, cam_up, back) is
+    # at depth (D - e - b·t)/√(1 + t²) and projects to
+    #   x = a·√(1 + t²) / (tx·(D - e - b·t)),  y - cy = b·(1 + t²) / (ty·(D - e - b·t)),
+    # so it fits if D >= e + b·t + max(|a|·√(1 + t²)/(tx·fill), |b|·(1 + t²)/(ty·hy)).
+    k = 1.0 + t * t
+    near = e + b * t
+    need = near + np.maximum(np.abs(a) * math.sqrt(k) / (tx * fill), np.abs(b) * k / (ty * hy))
+    dist = max(float(np.max(need)), max(float(np.max(near)), 0.0) + 0.1)
+    return centre + back * dist, centre - cam_up * (t * dist)
 
 
 def _normalised(

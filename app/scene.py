@@ -52,7 +52,7 @@ from hri_core.errors import ConfigError
 
 from . import viz_assets as va
 from .controls import ControlPanel
-from .framing import frame
+from .framing import FILL, frame
 from .live_protocol import LaneRecord, LatestSnapshot, LiveSessionLike, StatsSnapshot
 from .panels import LaneHistory, LanePanel, SessionHistories, lane_key, lane_text
 
@@ -77,20 +77,22 @@ FRAME_BOX = {
 }
 DEFAULT_ASPECT = 578 / 768  # the 3D canvas between the side panels at 1366×768
 # In a window narrower than about 576 CSS px (a phone held upright) viser lays its
-# controls over the 3D view: a 266 px wide panel at the right from 40 % of the height
-# down (measured in headless Chromium at 375×667, 540×800 and 575×800, December 2026;
-# 590 px wide: the desktop layout). The camera report gives the canvas's drawing-buffer
-# size, not the window's CSS width, so the rule is by shape: a canvas narrower than
+# controls over the 3D view: a 266 px wide panel at the right from PHONE_PANEL_TOP of the
+# height down (measured in headless Chromium at 375×667, 390×660, 540×800 and 575×800,
+# December 2026; 590 px wide: the desktop layout). The camera report gives the canvas's
+# drawing-buffer size (CSS px × the device's pixel ratio × viser's adaptive factor), not
+# the window's CSS width, so the rule is by shape: a canvas narrower than
 # PORTRAIT_ASPECT (phones upright: 0.45-0.59 in a browser, below the bars) frames the
-# arms in its top TOP_WINDOW, whose bottom fill margin ends above that panel; so does a
-# narrow desktop canvas (beside both columns: 0.2-0.35), where the arms move up at the
-# same size. The camera is tilted, not moved, so the arms are seen from the same side;
-# the price is size on the squarer canvases: the scene (with its raised titles) is
-# drawn 0.77-1.0 of the width a full-canvas framing gives it at aspect 0.46-0.56,
-# 0.73-0.84 at 0.59 (tests/test_framing.py); canvases from 0.6 (800×600 with the lane
-# column on its rail: 0.61) are framed as before.
+# arms in its top TOP_WINDOW, the band whose fill (app.framing.FILL) ends at the
+# panel's top; so does a narrow desktop canvas (beside both columns: 0.2-0.35), where
+# the arms move up at the same size. The camera is tilted, not moved, so the arms are
+# seen from the same side; the price is size on the squarer canvases (the scene with
+# its raised titles, against a full-canvas framing's width; tests/test_framing.py):
+# 0.72-1.0 at aspect 0.46-0.56, 0.69-0.78 at 0.59. Canvases from 0.6 (800×600 with the
+# lane column on its rail: 0.61) are framed as before.
 PORTRAIT_ASPECT = 0.6
-TOP_WINDOW = 0.45
+PHONE_PANEL_TOP = 0.4  # viser's phone panel's top edge, from the canvas's top / height
+TOP_WINDOW = PHONE_PANEL_TOP * 2.0 / (1.0 + FILL)  # 0.42
 TITLE_HEIGHT = 0.12  # [m] a raised title's text above its anchor, at a phone's scale
 FRAME_SETTLE_S = 4.0  # [s] after connecting, the view is framed again on every report
 OURS_KEPT = 8  # camera positions remembered per client (our recent framings)
@@ -127,11 +129,16 @@ LABEL_INWARD = 0.8
 # fonts shrink so that the widest label, estimated at LABEL_PX_PER_CHAR [px] per
 # character at font scale 1 (headless Chromium, December 2026: 5.4-5.7), takes at most
 # LABEL_FIT of the thinnest canvas; not below MIN_LABEL_SCALE of their size, in steps of
-# LABEL_SCALE_STEP (so a resize by a few pixels does not rewrite every label).
+# LABEL_SCALE_STEP, and they grow back only once LABEL_REGROW times less width would
+# still allow it (so a resize by a few pixels, or viser's adaptive resolution stepping,
+# does not rewrite every label back and forth). The widths are drawing-buffer pixels
+# (see PORTRAIT_ASPECT): on a screen with a pixel ratio of 2 the labels centre and
+# shrink only in canvases half as wide in CSS px as these thresholds say.
 LABEL_PX_PER_CHAR = 5.8
 LABEL_FIT = 0.9
 MIN_LABEL_SCALE = 0.5
 LABEL_SCALE_STEP = 0.05
+LABEL_REGROW = 1.05
 LABEL_Z = {"panda": 1.12, "wrist": 0.85}  # [m] the lane labels' anchor above the plinth
 LABEL_STACK = {"panda": 0.4, "wrist": 0.34}  # [m] the right-hand lane's, raised by this
 # each lane's labels: (node name, anchor, font scale)
@@ -244,13 +251,15 @@ class _Arms:
         self.labels: dict[str, list[Any]] = {}  # per lane: its title and subtitle
         self.stacked: bool = view._labels_stacked  # stack_labels
         self.centered: bool = view._labels_centered
-        self.texts: list[tuple[str, float]] = []  # every lane label: (text, font scale)
-        for lane in self.LANES:
-            texts = lane_text(slots[lane])[:2]
-            self.texts += zip(texts, (s for _n, _a, s in LANE_LABEL_STYLE), strict=True)
+        texts = {lane: lane_text(slots[lane]) for lane in self.LANES}
+        self.texts: list[tuple[str, float]] = [  # every lane label: (text, font scale)
+            (text, scale)
+            for lane in self.LANES
+            for text, (_n, _a, scale) in zip(texts[lane][:2], LANE_LABEL_STYLE, strict=True)
+        ]
         self.scale = label_scale(view._label_width, self.texts)  # stack_labels
         for lane, off, acc in zip(self.LANES, self.offsets, accents, strict=True):
-            title, subtitle, _blurb, _trade = lane_text(slots[lane])
+            title, subtitle, _blurb, _trade = texts[lane]
             root = f"/demo/{lane}"
             sc.add_frame(root, show_axes=False, position=off)
             at = label_position(robot, lane, self.stacked, self.centered)
@@ -403,19 +412,22 @@ class _Arms:
         """Raise the right-hand lane's labels above the left-hand one's (see
         :data:`STACK_ASPECT`), or bring them down beside it; ``centered``: stacked and
         moved toward the centre line (:data:`CENTER_WIDTH`); their fonts scaled for a
-        canvas ``width`` [px] wide (:func:`label_scale`)."""
+        canvas ``width`` [px] wide (:func:`label_scale`; larger again only from
+        :data:`LABEL_REGROW` times the width that allows it)."""
         scale = label_scale(width, self.texts)
-        if scale != self.scale:
-            self.scale = scale
-            for handles in self.labels.values():
-                for h, (_name, _anchor, base) in zip(handles, LANE_LABEL_STYLE, strict=True):
-                    h.font_screen_scale = base * scale
-        if (stacked, centered) == (self.stacked, self.centered):
-            return
-        self.stacked, self.centered = stacked, centered
-        for lane, handles in self.labels.items():
-            for h in handles:
-                h.position = label_position(self.robot, lane, stacked, centered)
+        if scale > self.scale:
+            scale = max(self.scale, label_scale(width / LABEL_REGROW, self.texts))
+        with self.view.server.atomic():
+            if scale != self.scale:
+                self.scale = scale
+                for handles in self.labels.values():
+                    for h, (_n, _a, base) in zip(handles, LANE_LABEL_STYLE, strict=True):
+                        h.font_screen_scale = base * scale
+            if (stacked, centered) != (self.stacked, self.centered):
+                self.stacked, self.centered = stacked, centered
+                for lane, handles in self.labels.items():
+                    for h in handles:
+                        h.position = label_position(self.robot, lane, stacked, centered)
 
     @staticmethod
     def wrist_point(angle: float) -> np.ndarray:

@@ -303,8 +303,8 @@ def test_label_scale_fits_the_widest_label_in_steps() -> None:
         label_scale,
     )
 
-    labels = [("x" * 20, 1.35), ("y" * 30, 0.9)]  # 20·1.35 = 27 < 30·0.9 = 27.0: a tie
-    widest = 30 * 0.9 * LABEL_PX_PER_CHAR
+    labels = [("x" * 20, 1.35), ("y" * 40, 0.9)]  # 20·1.35 = 27 < 40·0.9 = 36: the second
+    widest = 40 * 0.9 * LABEL_PX_PER_CHAR
     assert label_scale(float("inf"), labels) == 1.0
     assert label_scale(widest / LABEL_FIT, labels) == 1.0
     assert label_scale(widest / LABEL_FIT * 2.0, labels) == 1.0  # never grows
@@ -319,12 +319,13 @@ def test_label_scale_fits_the_widest_label_in_steps() -> None:
 
 def test_lane_label_fonts_shrink_for_the_thinnest_canvas(demo) -> None:  # type: ignore[no-untyped-def]
     """A canvas too thin for the centred titles shrinks every lane label's font by the
-    same factor (label_scale of the thinnest canvas); a rebuild keeps it; once the thin
+    same factor (label_scale of the thinnest canvas); it grows back only from
+    LABEL_REGROW times the width that allows it; a rebuild keeps it; once the thin
     client leaves, the labels are back at their own sizes."""
-    from app.scene import LANE_LABEL_STYLE, UNSTACK_ASPECT, label_scale
+    from app.scene import LABEL_REGROW, LANE_LABEL_STYLE, UNSTACK_ASPECT, label_scale
 
     view, _session = demo
-    for cid in list(view._aspects):  # the other tests' fake clients
+    for cid in set(view._aspects) | set(view._widths):  # the other tests' fake clients
         view._fit_labels(cid, None)
 
     def fonts() -> list[float]:
@@ -339,6 +340,16 @@ def test_lane_label_fonts_shrink_for_the_thinnest_canvas(demo) -> None:  # type:
     assert view.arms is not None
     k = label_scale(160.0, view.arms.texts)
     assert k < 0.95  # the robust lane's title does not fit 160 px at its own size
+    assert fonts() == pytest.approx([b * k for b in base])
+    # a little wider: one step larger would fit, but not with LABEL_REGROW to spare
+    wider = next(w for w in np.arange(160.0, 400.0, 0.25) if label_scale(w, view.arms.texts) > k)
+    assert label_scale(wider / LABEL_REGROW, view.arms.texts) == k
+    view._fit_labels(880_022, wide, wider)
+    assert fonts() == pytest.approx([b * k for b in base])
+    view._fit_labels(880_022, wide, wider * LABEL_REGROW * 1.01)  # now it grows
+    k2 = label_scale(wider * 1.01, view.arms.texts)
+    assert k2 > k and fonts() == pytest.approx([b * k2 for b in base])
+    view._fit_labels(880_022, wide, 160.0)  # and shrinks at once
     assert fonts() == pytest.approx([b * k for b in base])
     view.rebuild()
     assert fonts() == pytest.approx([b * k for b in base])

@@ -112,6 +112,7 @@ def _check_arms_on_screen(
         n = _arm_pixels_near(img, px[0], accent, 30)
         text = _text_pixels_above(img, px[2])
         found[lane] = {"plinth_px": px[0].round().tolist(), "accent_pixels": n,
+                       "tcp_px": px[1].round().tolist(),
                        "label_px": px[2].round().tolist(), "label_text_pixels": text}  # fmt: skip
         need = 100 * min(1.0, canvas["width"] / 500) ** 2
         assert n > need, f"the {lane} arm's plinth is not where the camera puts it: {found}"
@@ -320,8 +321,8 @@ def test_a_phone_upright_shows_both_arms_above_vipers_panel(  # type: ignore[no-
 ) -> None:
     """Below ~576 px viser lays its controls over the 3D view, at the right from 40 % of
     the height down: on a portrait canvas (app.scene.PORTRAIT_ASPECT) the arms are
-    framed in the top of the view (app.scene.TOP_WINDOW), so both plinths, handles and
-    labels are on screen and none of them under that panel."""
+    framed in the top of the view (app.scene.TOP_WINDOW), so both plinths, hands (TCPs)
+    and label anchors are on screen and none of them under that panel."""
     from app.scene import PORTRAIT_ASPECT
 
     http_send(server.api + "/api/reset", "POST")
@@ -345,7 +346,7 @@ def test_a_phone_upright_shows_both_arms_above_vipers_panel(  # type: ignore[no-
     found = _check_arms_on_screen(page, server, str(shot), stacked=True)
     x, y, w, h = panel
     for lane, at in found.items():
-        for name in ("plinth_px", "label_px"):
+        for name in ("plinth_px", "tcp_px", "label_px"):
             px, py = at[name]
             assert not (x <= px <= x + w and y <= py <= y + h), (lane, name, at, panel)
     page.close()
