@@ -257,7 +257,7 @@ class _Arms:
             for lane in self.LANES
             for text, (_n, _a, scale) in zip(texts[lane][:2], LANE_LABEL_STYLE, strict=True)
         ]
-        self.scale = label_scale(view._label_width, self.texts)  # stack_labels
+        self.scale = label_scale(view.thinnest_width(), self.texts)  # stack_labels
         for lane, off, acc in zip(self.LANES, self.offsets, accents, strict=True):
             title, subtitle, _blurb, _trade = texts[lane]
             root = f"/demo/{lane}"
@@ -417,6 +417,8 @@ class _Arms:
         scale = label_scale(width, self.texts)
         if scale > self.scale:
             scale = max(self.scale, label_scale(width / LABEL_REGROW, self.texts))
+        if (scale, stacked, centered) == (self.scale, self.stacked, self.centered):
+            return  # (every camera report of every client comes here)
         with self.view.server.atomic():
             if scale != self.scale:
                 self.scale = scale
@@ -605,7 +607,6 @@ class DemoView:
         self._labels_stacked = False  # _fit_labels
         self._widths: dict[int, float] = {}  # per client, its canvas's latest width [px]
         self._labels_centered = False  # _fit_labels
-        self._label_width = math.inf  # [px] the thinnest canvas, for the labels' fonts
         # the camera positions we set lately, per client, the latest last: a report that
         # still carries one of them (sent before our last framing reached the browser) is
         # not the user's
@@ -790,16 +791,17 @@ class DemoView:
                 self._labels_stacked = True
             elif narrowest >= UNSTACK_ASPECT:
                 self._labels_stacked = False
-            thinnest = min(self._widths.values(), default=math.inf)
+            thinnest = self.thinnest_width()
             if thinnest < CENTER_WIDTH:
                 self._labels_centered = True
             elif thinnest >= UNCENTER_WIDTH:
                 self._labels_centered = False
-            self._label_width = thinnest
             if self.arms is not None:  # (a rebuild holds the lock: these labels are live)
-                self.arms.stack_labels(
-                    self._labels_stacked, self._labels_centered, self._label_width
-                )
+                self.arms.stack_labels(self._labels_stacked, self._labels_centered, thinnest)
+
+    def thinnest_width(self) -> float:
+        """[px] The narrowest canvas any client reported (``inf``: none)."""
+        return min(self._widths.values(), default=math.inf)
 
     def handle_world(self, handle: np.ndarray) -> np.ndarray | None:
         """Scene position of the handle the human holds (the gizmo's knob for the Panda,

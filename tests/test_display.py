@@ -210,7 +210,7 @@ def test_lane_labels_stack_while_any_canvas_is_narrow(demo) -> None:  # type: ig
     from app.scene import LABEL_STACK, LABEL_Z, STACK_ASPECT, UNSTACK_ASPECT
 
     view, _session = demo
-    for cid in list(view._aspects):  # the other tests' fake clients
+    for cid in set(view._aspects) | set(view._widths):  # the other tests' fake clients
         view._fit_labels(cid, None)
 
     def heights() -> dict[str, list[float]]:
@@ -257,7 +257,7 @@ def test_lane_labels_move_inward_while_any_canvas_is_too_thin_for_a_title(demo) 
     )
 
     view, _session = demo
-    for cid in list(view._aspects):  # the other tests' fake clients
+    for cid in set(view._aspects) | set(view._widths):  # the other tests' fake clients
         view._fit_labels(cid, None)
 
     def where() -> dict[str, list[tuple[float, float]]]:
