@@ -64,6 +64,11 @@ FAULT_FLAGS = (
 )
 
 
+# [-] the joint-limit damper grows from 0 to velocity_damping over this share of
+# joint_margin, measured from the margin's edge (safety_step)
+JOINT_DAMPING_RAMP = 0.1
+
+
 def flag_names(flags: int) -> list[str]:
     return [name for bit, name in FLAG_NAMES.items() if flags & bit]
 
@@ -75,7 +80,8 @@ class SafetyParams:
     - ``tau_rate_limit: [N·m/s]`` (Franka: 1000, i.e. 1 N·m per 1 ms step);
     - ``saturate``: scale the torque into the plant's torque limits, direction kept;
     - ``joint_margin: [rad]``: within this distance of a joint limit a spring
-      ``joint_stiffness: [N·m/rad]`` pushes back;
+      ``joint_stiffness: [N·m/rad]`` pushes back, and ``velocity_damping`` brakes motion
+      toward the limit, faded in over the margin's outer :data:`JOINT_DAMPING_RAMP`;
     - ``velocity_fraction: [-]``: above this fraction of the joint speed limit a damper
       ``velocity_damping: [N·m·s/rad]`` brakes;
     - ``workspace_min/max``: box for the human's target x_Hd (per human axis);
@@ -179,11 +185,17 @@ def safety_step(
         if margin > 0.0:
             lo = q_min[i] + margin
             hi = q_max[i] - margin
+            # the damper grows over the margin's outer JOINT_DAMPING_RAMP share, so that
+            # a joint entering at speed meets no torque step (a step of velocity_damping
+            # × q̇ held the torque at its rate limit)
+            ramp = JOINT_DAMPING_RAMP * margin
             if q[i] < lo:
-                tau += S[1] * (lo - q[i]) - S[3] * min(qd[i], 0.0)
+                w = min((lo - q[i]) / ramp, 1.0)
+                tau += S[1] * (lo - q[i]) - w * S[3] * min(qd[i], 0.0)
                 flags |= FLAG_JOINT_LIMIT
             elif q[i] > hi:
-                tau += S[1] * (hi - q[i]) - S[3] * max(qd[i], 0.0)
+                w = min((q[i] - hi) / ramp, 1.0)
+                tau += S[1] * (hi - q[i]) - w * S[3] * max(qd[i], 0.0)
                 flags |= FLAG_JOINT_LIMIT
         if vfrac > 0.0:
             vmax = vfrac * qd_max[i]

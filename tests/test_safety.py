@@ -3,6 +3,7 @@ the torque limits and within the torque-rate limit."""
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -19,6 +20,7 @@ from hri_core.safety import (
     FLAG_RATE_LIMITED,
     FLAG_SATURATED,
     FLAG_VELOCITY_LIMIT,
+    JOINT_DAMPING_RAMP,
     SafetyParams,
     flag_names,
     safety_step,
@@ -165,6 +167,36 @@ def test_joint_limit_shaping_pushes_away() -> None:
     # outside the margin: nothing; switched off: nothing
     assert _shaped(2.3, 1.0, **kw) == (0.0, 0)
     assert _shaped(-2.45, -1.0, joint_margin=None, velocity_fraction=None) == (0.0, 0)
+
+
+def test_joint_limit_damper_fades_in_at_the_margin_edge() -> None:
+    """Entering the margin at speed is no torque step: the damper grows over the
+    margin's outer JOINT_DAMPING_RAMP share (a 0.24 rad/s entry once held the Panda's
+    torque at its rate limit for four steps)."""
+    kw = {
+        "joint_margin": 0.1,
+        "joint_stiffness": 50.0,
+        "velocity_damping": 5.0,
+        "velocity_fraction": None,
+    }
+    ramp = JOINT_DAMPING_RAMP * 0.1
+    edge = Q_MIN[0] + 0.1
+    for qd in (-0.5, -2.0):
+        # just inside the edge: spring and damper both near 0, then the damper grows
+        # linearly with the depth until the ramp's end
+        taus = [_shaped(edge - d, qd, **kw)[0] for d in (1e-6, 0.5 * ramp, ramp, 2 * ramp)]
+        assert abs(taus[0]) < 2e-3  # against velocity_damping × |q̇| = 2.5-10 N·m
+        assert taus[1] == pytest.approx(50.0 * 0.5 * ramp + 0.5 * 5.0 * -qd)
+        assert taus[2] == pytest.approx(50.0 * ramp + 5.0 * -qd)
+        assert taus[3] == pytest.approx(50.0 * 2 * ramp + 5.0 * -qd)
+    # the upper limit alike
+    tau, _ = _shaped(Q_MAX[0] - 0.1 + 0.5 * ramp, 1.0, **kw)
+    assert tau == pytest.approx(-50.0 * 0.5 * ramp - 0.5 * 5.0)
+    # a joint crossing the edge at 2 rad/s, 1 ms steps: without the ramp the damper's
+    # 10 N·m would arrive in one step; with it, at most a fifth of that per step
+    dq = 2.0 * 1e-3
+    taus = [_shaped(edge + 2 * dq - k * dq, -2.0, **kw)[0] for k in range(20)]
+    assert max(abs(b - a) for a, b in itertools.pairwise(taus)) < 0.22 * 5.0 * 2.0
 
 
 def test_velocity_shaping_brakes() -> None:
