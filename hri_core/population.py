@@ -11,6 +11,10 @@ study on any engine and any number of workers sees the same humans.
 A subject is plain data (its key → value overrides) and can be written out as a scenario
 file (:meth:`Subject.to_toml`) that reruns it alone.
 
+``humans = "other.toml"`` takes the ``[params]`` of another population file (relative to
+this one), so that a population of other motions draws the same humans from one
+declaration; keys of this file's own ``[params]`` are added, or replace the other's.
+
 Example::
 
     name = "wrist_population"
@@ -148,6 +152,7 @@ class PopulationFile(_Strict):
     name: str
     description: str = ""
     base: str  # a shipped scenario name or a path relative to the population file
+    humans: str | None = None  # a population file whose [params] this one takes
     n: Annotated[int, Field(ge=1, le=1_000_000)] = 100
     seed: Annotated[int, Field(ge=0)] = 0
     params: dict[str, Distribution] = {}
@@ -316,6 +321,7 @@ class Population:
     def from_dict(data: dict[str, Any], base_dir: Path | None = None) -> Population:
         from .scenario import load_scenario, resolve_scenario_path
 
+        data = _with_humans(data, base_dir or Path.cwd())
         try:
             spec = PopulationFile.model_validate(data)
         except ValidationError as exc:
@@ -396,10 +402,32 @@ def load_population(path: str | Path) -> Population:
     """Read and validate a population file. Raises ConfigError (one line, naming the
     key)."""
     p = Path(path)
+    return Population.from_dict(_read_toml(p), p.parent)
+
+
+def _with_humans(data: dict[str, Any], base_dir: Path) -> dict[str, Any]:
+    """``data`` with the ``[params]`` of its ``humans`` file under its own (PopulationFile)."""
+    humans = data.get("humans")
+    if humans is None:
+        return data
+    if not isinstance(humans, str):
+        raise ConfigError(f"must be a population file's path, got {humans!r}", key="humans")
+    other = _read_toml(base_dir / humans, key="humans")
+    if "humans" in other:
+        raise ConfigError(f"{humans} takes its humans from another file itself", key="humans")
+    own = data.get("params", {})
+    theirs = other.get("params", {})
+    if not (isinstance(own, dict) and isinstance(theirs, dict)):
+        raise ConfigError("[params] must be a table", key="humans")
+    return {**data, "params": {**theirs, **own}}
+
+
+def _read_toml(p: Path, key: str | None = None) -> dict[str, Any]:
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
+        return tomllib.loads(p.read_text(encoding="utf-8"))
     except OSError as exc:
-        raise ConfigError(f"cannot read population file: {exc.strerror}", key=str(p)) from None
+        raise ConfigError(
+            f"cannot read population file {p.name}: {exc.strerror}", key=key or str(p)
+        ) from None
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"not valid TOML: {exc}", key=str(p)) from None
-    return Population.from_dict(data, p.parent)
+        raise ConfigError(f"not valid TOML: {exc}", key=key or str(p)) from None

@@ -111,7 +111,7 @@ def test_panda_hand_mass_must_be_one_value() -> None:
         sc.build_lane_configs()["fixed"].limb.hand_mass  # noqa: B018
 
 
-@pytest.mark.parametrize("name", ["wrist", "panda"])
+@pytest.mark.parametrize("name", ["wrist", "panda", "panda_motions"])
 def test_population_is_reproducible_and_in_range(name: str) -> None:
     pop = load_population(POPULATIONS / f"{name}.toml")
     a, b = pop.sample(60), load_population(POPULATIONS / f"{name}.toml").sample(60)
@@ -143,6 +143,29 @@ def test_bad_population_file_names_the_key(patch: dict, key: str) -> None:  # ty
         Population.from_dict(data)
     msg = str(exc.value)
     assert "\n" not in msg and key in msg, msg
+
+
+def test_humans_key_takes_another_files_params_under_its_own(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """``humans = "panda.toml"``: the Panda population's distributions, drawn with this
+    file's seed and behaviours; a key of the file's own [params] replaces the other's;
+    a missing file or a chain of humans files is a one-line error naming ``humans``."""
+    motions = load_population(POPULATIONS / "panda_motions.toml")
+    assert motions.spec.params == load_population(POPULATIONS / "panda.toml").spec.params
+    base = str(ROOT / "scenarios" / "panda_reach.toml")
+    (tmp_path / "own.toml").write_text(
+        f'name = "own"\nbase = "{base}"\nhumans = "{POPULATIONS / "panda.toml"}"\n'
+        '[params]\n"limb.M_H" = { dist = "constant", value = 0.25 }\n'
+    )
+    own = load_population(tmp_path / "own.toml")
+    assert own.spec.params["limb.M_H"].value == 0.25
+    assert own.spec.params["limb.G_H"] == motions.spec.params["limb.G_H"]
+    assert all(s.values["limb.M_H"] == [0.25] * 3 for s in own.sample(5))
+    # own.toml takes its humans from panda.toml itself: a chain
+    for humans, match in (("nowhere.toml", "cannot read"), ("own.toml", "another file")):
+        (tmp_path / "bad.toml").write_text(f'name = "bad"\nbase = "{base}"\nhumans = "{humans}"\n')
+        with pytest.raises(ConfigError, match=match) as exc:
+            load_population(tmp_path / "bad.toml")
+        assert exc.value.key == "humans" and "\n" not in str(exc.value)
 
 
 def test_subject_as_scenario_reruns_to_the_same_metrics(tmp_path) -> None:  # type: ignore[no-untyped-def]
