@@ -44,12 +44,15 @@ from .rest_policy import (
     REST_POLICIES,
     RP_DEAD,
     RP_FLP,
+    RP_JL_BAND,
+    RP_JL_TIME,
     S_DAMP,
     S_FLP,
     S_XRDD,
     AssistParams,
     RestParams,
     RestPolicy,
+    joint_limit_rows,
     pack_rest_params,
     rest_step,
 )
@@ -394,6 +397,7 @@ def lane_kernel(
             f_seen[i] = f_sens[i]
     f_reported = f_seen[:nh].copy()  # telemetry: what the sensor reported
     # -- rest policy: x_d fixed, or from the estimator (12)-(18) (rest_policy.py) ---------
+    jl = np.empty((0, nh + 2))  # the joints near a limit (joint_limit_rows): none yet
     if rest != R_FIXED:
         # anti-windup: while the reference speed is bounded the robot cannot follow x̂_Hd
         # at the rate the force asks for, so Ŵ integrates only the share it can follow
@@ -405,6 +409,13 @@ def lane_kernel(
             for j in range(qd.shape[0]):
                 frac = max(frac, abs(qd[j]) / lims[3, j])
             aw[2] = frac
+            # its joint-limit band reads the measured q against the robot's own limits
+            band = cfg[C_RP0 + RP_JL_BAND]
+            if band > 0.0 and saf[0] > 0.0:
+                rows_jl = np.empty((q.shape[0], nh + 2))
+                tau_jl = cfg[C_RP0 + RP_JL_TIME]
+                if joint_limit_rows(J, q, lims[1], lims[2], saf[0], band, tau_jl, rows_jl):
+                    jl = rows_jl
         flags |= rest_step(
             rest,
             cfg[C_RP0 : C_RP0 + N_RP],
@@ -425,6 +436,7 @@ def lane_kernel(
             scratch_S,
             scratch_r,
             imp[3:5, :nh],
+            jl,
         )
     # -- impedance reference (19)-(27) on all task coordinates ----------------------------
     e = np.empty(nt)

@@ -11,8 +11,9 @@
   an oscillation guard lowers β toward 0 (the fixed lane) when the handle oscillates
   above the voluntary band, and the force is low-passed, lightly where it drives the
   admittance and more where the inner loop compensates it and feeds ẍ_r forward. A brake adds
-  damping to the rest point while the force opposes its motion, and the push fades as
-  the joints near their speed limits (measured q̇ over the robot's own limits).
+  damping to the rest point while the force opposes its motion, the push fades as
+  the joints near their speed limits (measured q̇ over the robot's own limits), and
+  toward a joint limit it nears (measured q, the robot's own Jacobian and limits).
 - ``variable_admittance``: a baseline without estimator (Duchaine & Gosselin, WHC 2007;
   Lecours, St-Onge & Gosselin, ICRA 2012): x_d stays at x(0), as in ``fixed``, and the
   target damping C of (7) is scheduled on the measured motion, lowered while the human
@@ -20,9 +21,10 @@
   (a pure admittance, the only form those papers use).
 
 :func:`rest_step` is the whole policy for one step. It is given what a robot measures (the
-force f, the handle position x and velocity ẋ, and its joints' speed as a fraction of
-their limits), its own parameters and its own state, never the human's parameters or
-x_Hd.
+force f, the handle position x and velocity ẋ, its joints' speed as a fraction of
+their limits, and which way its near joint limits lie, from its measured q and its own
+model: :func:`joint_limit_rows`), its own parameters and its own state, never the human's
+parameters or x_Hd.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ from typing import Any, Literal
 import numpy as np
 
 from ._jit import kernel
+from .controllers import damped_pinv
 from .errors import ConfigError
 from .limb import SensorParams
 from .rbfnn import RbfParams, estimator_step
@@ -59,7 +62,20 @@ RP_ALP = 29  # the admittance's force filter coefficient (RP_FLP: the inner loop
 RP_RING_V, RP_RING_TLO, RP_RING_THI, RP_RING_K, RP_RING_LP = range(30, 35)
 # the band damper: [-] × C_d, its corner [rad/s], its engagement's rise and fall times [s]
 RP_BAND_C, RP_BAND_W, RP_BAND_ON, RP_BAND_OFF = range(35, 39)
-N_RP = 39
+# the joint-limit band [rad] and its time constant [s] (AssistParams)
+RP_JL_BAND, RP_JL_TIME = 39, 40
+N_RP = 41
+# Columns of the joint-limit rows (joint_limit_rows: one row per joint, nh + 2 entries):
+# the first nh are the handle's unit direction that moves the joint toward its nearer
+# limit; column nh + JL_VMAX the bound on the rest point's speed along it [m/s or rad/s]
+# (inf: the joint is outside its band), nh + JL_SHARE the push's share left there, in
+# [0, 1]
+JL_VMAX, JL_SHARE = 0, 1
+# [-] the rest point stops this share of the band before the safety margin
+JL_STOP_SHARE = 0.1
+# [-] damping λ of the pseudo-inverse that maps a handle velocity to joint velocities for
+# the joint-limit band (well conditioned away from singularities, bounded near them)
+JL_PINV_DAMPING = 1e-2
 # Rows of the policy's state array ``state`` (N_STATE, nh).
 S_HP1, S_HP2, S_VPREV, S_PBAND, S_PALL, S_FLP, S_TARE, S_TARE_N = range(8)
 # S_DAMP: the target damping this step over the nominal C_d, minus 1 (0: unchanged); the
@@ -141,6 +157,17 @@ class AssistParams:
       adds energy (the floating mass keeps its momentum as it grows, its velocity as it
       shrinks), so passivity holds for any e(t) (docs/robust_intent.md, 2). A ratio of 0
       switches the damper off.
+    - ``joint_limit_band: [rad]``: as a joint comes within this distance of the safety
+      layer's joint margin (SafetyParams.joint_margin), the push that drives the rest
+      point toward that limit fades linearly to 0 at the margin, and the rest point's
+      speed toward it is bounded so that the joint's share of it stays below
+      max(d - d_s, 0)/τ, d the joint's distance to the margin, d_s = JL_STOP_SHARE ×
+      band, τ = ``joint_limit_time: [s]``: the rest point slows exponentially and
+      stops at d_s. Along that direction the arm is then the fixed-rest impedance, as at
+      the joint speed fade: it reaches the limit only as far as the human's own force
+      drives the target impedance, as in the fixed lane. A push is faded only while the
+      rest point does not move away from the limit, so the human's braking is never
+      removed (docs/robust_intent.md, 4). A band of 0 switches it off.
     - ``joint_speed_fade: [-]`` (start, end): as the fastest joint's measured speed rises
       from start to end × its limit, the force that pushes the rest point fades to 0, so
       the assist stops speeding the arm up before the safety layer's joint-speed damping
@@ -167,6 +194,8 @@ class AssistParams:
     brake_speed: float = 0.01
     brake_time: float = 0.2
     joint_speed_fade: tuple[float, float] = (0.5, 0.75)
+    joint_limit_band: float = 0.2
+    joint_limit_time: float = 0.1
     band_damping_ratio: float = 0.0
     band_damping_hz: float = 0.5
     ring_speed: float = 0.01
@@ -228,6 +257,15 @@ class AssistParams:
             raise ConfigError(
                 f"must be an integer >= 1, got {self.ring_reversals!r}",
                 key="assist.ring_reversals",
+            )
+        if not (math.isfinite(self.joint_limit_band) and self.joint_limit_band >= 0):
+            raise ConfigError(
+                f"must be >= 0 [rad], got {self.joint_limit_band!r}",
+                key="assist.joint_limit_band",
+            )
+        if not (math.isfinite(self.joint_limit_time) and self.joint_limit_time > 0):
+            raise ConfigError(
+                f"must be > 0 [s], got {self.joint_limit_time!r}", key="assist.joint_limit_time"
             )
         if not (math.isfinite(self.workspace_margin) and self.workspace_margin >= 0):
             raise ConfigError(
@@ -360,6 +398,8 @@ def pack_rest_params(
     p[RP_FADE0], p[RP_FADE1] = assist.joint_speed_fade
     p[RP_BRAKE_V] = assist.brake_speed
     p[RP_BRAKE_T] = assist.brake_time
+    p[RP_JL_BAND] = assist.joint_limit_band
+    p[RP_JL_TIME] = assist.joint_limit_time
     return p
 
 
@@ -411,6 +451,55 @@ def band_damper_step(
 
 
 @kernel
+def joint_limit_rows(
+    J: np.ndarray,  # (nt, nq) the task Jacobian, handle axes first (the robot's own model)
+    q: np.ndarray,  # (nq,) [rad] measured joint positions
+    q_min: np.ndarray,  # (nq,) [rad] the robot's own limits
+    q_max: np.ndarray,
+    margin: float,  # [rad] the safety layer's joint margin (SafetyParams.joint_margin)
+    band: float,  # [rad] AssistParams.joint_limit_band
+    tau: float,  # [s] AssistParams.joint_limit_time
+    out: np.ndarray,  # (nq, nh + 2) written: see JL_VMAX, JL_SHARE
+) -> bool:
+    """For each joint at a distance d < ``band`` from the safety layer's margin: the
+    unit handle direction u that takes it toward its nearer limit (first order: the joint
+    moves at Jp[j, :nh]·ẋ with the held axes still, Jp the damped pseudo-inverse of J,
+    λ = JL_PINV_DAMPING, computed only when a joint is near), the bound on the rest
+    point's speed along u, max(d - d_s, 0)/(τ |Jp[j, :nh]|) (AssistParams.joint_limit_band),
+    and the push's share left, d/band. The other joints' rows get bound inf and share 1.
+    Returns whether any joint is in its band."""
+    nq = q.shape[0]
+    nh = out.shape[1] - 2
+    near = False
+    stop = JL_STOP_SHARE * band
+    Jp = np.empty((0, 0))
+    for j in range(nq):
+        out[j, :] = 0.0
+        out[j, nh + JL_VMAX] = math.inf
+        out[j, nh + JL_SHARE] = 1.0
+        d_lo = q[j] - (q_min[j] + margin)
+        d_hi = (q_max[j] - margin) - q[j]
+        d = min(d_lo, d_hi)
+        if not d < band:
+            continue
+        if Jp.shape[0] == 0:
+            Jp = damped_pinv(J, JL_PINV_DAMPING)
+        norm = 0.0
+        for i in range(nh):
+            norm += Jp[j, i] * Jp[j, i]
+        norm = math.sqrt(norm)
+        if norm < 1e-9:  # the handle's axes do not move this joint
+            continue
+        sign = -1.0 if d_lo < d_hi else 1.0  # toward the lower limit: q falls
+        for i in range(nh):
+            out[j, i] = sign * Jp[j, i] / norm
+        out[j, nh + JL_VMAX] = max(d - stop, 0.0) / (tau * norm)
+        out[j, nh + JL_SHARE] = min(max(d / band, 0.0), 1.0)
+        near = True
+    return near
+
+
+@kernel
 def ring_detect(rp: np.ndarray, state: np.ndarray, i: int, xd: float, dt: float) -> bool:
     """The band damper's ring detector on axis ``i`` (AssistParams), fed the handle's
     velocity ``xd`` [m/s or rad/s]; updates its rows of ``state`` and returns whether
@@ -453,6 +542,7 @@ def rest_step(
     S: np.ndarray,  # (p,) scratch
     r: np.ndarray,  # (3,) scratch
     imp: np.ndarray,  # (2, nh) the policy's own target impedance (7): rows M_d, C_d
+    jl: np.ndarray,  # (nq, nh + 2) joint_limit_rows, or (0, nh + 2) when no joint is near
 ) -> int:
     """One step of a rest policy other than ``fixed``; returns flag bits."""
     nh = x.shape[0]
@@ -545,6 +635,20 @@ def rest_step(
                 hi = box[1, i] + rp[RP_WSM]
                 if (ref[0, i] <= lo and f[i] < 0.0) or (ref[0, i] >= hi and f[i] > 0.0):
                     fin[i] = 0.0
+    if robust:  # the joint-limit band (AssistParams): the push toward a near limit fades,
+        # unless the rest point moves away from it (then the push brakes it: kept)
+        for j in range(jl.shape[0]):
+            if jl[j, nh + JL_VMAX] == math.inf:
+                continue
+            fu = 0.0
+            vu = 0.0
+            for i in range(nh):
+                fu += fin[i] * jl[j, i]
+                vu += ref[1, i] * jl[j, i]
+            if fu > 0.0 and vu >= 0.0:
+                cut = (1.0 - jl[j, nh + JL_SHARE]) * fu
+                for i in range(nh):
+                    fin[i] -= cut * jl[j, i]
     brake = state[S_BRAKE_ON]
     if robust:
         # brake (AssistParams): while the force opposes the rest point's motion, a
@@ -620,6 +724,20 @@ def rest_step(
                 v_new = math.copysign(vmax, v)
                 ref[2, i] += (v_new - v) / dt
                 ref[1, i] = v_new
+        # and toward a near joint limit, along the direction that moves the joint there
+        # (joint_limit_rows): its speed toward it falls to 0 short of the safety margin
+        for j in range(jl.shape[0]):
+            if jl[j, nh + JL_VMAX] == math.inf:
+                continue
+            vmax = jl[j, nh + JL_VMAX]
+            vu = 0.0
+            for i in range(nh):
+                vu += ref[1, i] * jl[j, i]
+            if vu > vmax:
+                for i in range(nh):
+                    dv = (vmax - vu) * jl[j, i]
+                    ref[2, i] += dv / dt
+                    ref[1, i] += dv
         # hard bounds: the box and the leash (a rest point left behind a fast handle is
         # pulled along; its velocity is kept)
         for i in range(nh):

@@ -166,6 +166,8 @@ class AssistSection(_Strict):
     brake_speed: Positive = _ASSIST.brake_speed  # [m/s or rad/s]
     brake_time: Positive = _ASSIST.brake_time  # [s] lag of the brake's damping
     joint_speed_fade: tuple[float, float] = _ASSIST.joint_speed_fade  # [-]
+    joint_limit_band: NonNeg = _ASSIST.joint_limit_band  # [rad]
+    joint_limit_time: Positive = _ASSIST.joint_limit_time  # [s]
     band_damping_ratio: NonNeg = _ASSIST.band_damping_ratio  # [-] of C_d
     band_damping_hz: Positive = _ASSIST.band_damping_hz  # [Hz]
     band_attack_time: Positive = _ASSIST.band_attack_time  # [s]

@@ -71,7 +71,7 @@ def test_rest_point_is_a_function_of_the_measurements_only() -> None:
         rest_step(
             REST_POLICIES["intent_robust"], rp, alpha, np.empty((2, 0)), est.W, est.centers,
             est.inv_width2, est.inv_scale, est.offset, est.ref, est.assist_mass, state, aw,
-            f, x, xd, S, r, lane.imp[3:5, :1],
+            f, x, xd, S, r, lane.imp[3:5, :1], np.empty((0, 3)),
         )  # fmt: skip
         x_d[k] = est.ref[0, 0]
     np.testing.assert_array_equal(x_d, rows[:, sl["x_d"]][:, 0])
@@ -80,9 +80,11 @@ def test_rest_point_is_a_function_of_the_measurements_only() -> None:
 def test_out_of_reach_rest_point_stays_within_its_leash() -> None:
     """A target 1.5 m sideways, beyond what the Panda can reach (~0.85 m) and with no
     workspace box to clamp it: the arm stretches and stops, the human keeps pulling. The
-    robust rest point stays within its leash (0.1 m) of the handle, so within 0.1 m of
+    robust rest point stays within its leash (0.3 m) of the handle, so within 0.3 m of
     the reachable set, and the network's weights stop growing; the paper's lane winds
-    up without bound."""
+    up without bound. (The stretched elbow nears its limit, and the joint-limit band
+    holds the rest point back from the leash for a while: the weights settle at about
+    4.5 s, against 4 s without the band, hence the run's 7 s.)"""
     sc = load_scenario(
         "panda_reach",
         [
@@ -90,7 +92,7 @@ def test_out_of_reach_rest_point_stays_within_its_leash() -> None:
             "intention.reaches.0.duration=3.0",
             "safety.workspace_min=[-5.0, -5.0, -5.0]",
             "safety.workspace_max=[5.0, 5.0, 5.0]",
-            "duration=5.0",
+            "duration=7.0",
         ],
     )
     res = run_scenario(sc, lanes=["intent", "intent_robust"])
@@ -352,6 +354,7 @@ def _drive_panda_policy(
             REST_POLICIES["intent_robust"], rp, e.alpha_signed, np.empty((2, 0)), e.W,
             e.centers, e.inv_width2, e.inv_scale, e.offset, e.ref, e.assist_mass, state,
             aw, np.array([f0, 0.0, 0.0]), np.zeros(3), np.zeros(3), S, r, lane.imp[3:5, :3],
+            np.empty((0, 5)),
         )  # fmt: skip
     return e, state
 
