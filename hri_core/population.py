@@ -402,7 +402,7 @@ def load_population(path: str | Path) -> Population:
     """Read and validate a population file. Raises ConfigError (one line, naming the
     key)."""
     p = Path(path)
-    return Population.from_dict(_read_toml(p), p.parent)
+    return Population.from_dict(read_population_file(p), p.parent)
 
 
 def _with_humans(data: dict[str, Any], base_dir: Path) -> dict[str, Any]:
@@ -412,7 +412,7 @@ def _with_humans(data: dict[str, Any], base_dir: Path) -> dict[str, Any]:
         return data
     if not isinstance(humans, str):
         raise ConfigError(f"must be a population file's path, got {humans!r}", key="humans")
-    other = _read_toml(base_dir / humans, key="humans")
+    other = read_population_file(base_dir / humans, key="humans")
     if "humans" in other:
         raise ConfigError(f"{humans} takes its humans from another file itself", key="humans")
     own = data.get("params", {})
@@ -422,7 +422,9 @@ def _with_humans(data: dict[str, Any], base_dir: Path) -> dict[str, Any]:
     return {**data, "params": {**theirs, **own}}
 
 
-def _read_toml(p: Path, key: str | None = None) -> dict[str, Any]:
+def read_population_file(p: Path, key: str | None = None) -> dict[str, Any]:
+    """The raw table of the population file ``p``; an unreadable file or bad TOML is a
+    one-line ConfigError under ``key`` (default: the path)."""
     try:
         return tomllib.loads(p.read_text(encoding="utf-8"))
     except OSError as exc:

@@ -173,6 +173,10 @@ def safety_step(
     flags = 0
     nq = tau_cmd.shape[0]
     margin = S[0]
+    # the joint-limit damper grows over the margin's outer JOINT_DAMPING_RAMP share, so
+    # that a joint entering at speed meets no torque step (a step of velocity_damping × q̇
+    # held the torque at its rate limit)
+    ramp = JOINT_DAMPING_RAMP * margin
     vfrac = S[2]
     finite = True
     for i in range(nq):
@@ -185,10 +189,6 @@ def safety_step(
         if margin > 0.0:
             lo = q_min[i] + margin
             hi = q_max[i] - margin
-            # the damper grows over the margin's outer JOINT_DAMPING_RAMP share, so that
-            # a joint entering at speed meets no torque step (a step of velocity_damping
-            # × q̇ held the torque at its rate limit)
-            ramp = JOINT_DAMPING_RAMP * margin
             if q[i] < lo:
                 w = min((lo - q[i]) / ramp, 1.0)
                 tau += S[1] * (lo - q[i]) - w * S[3] * min(qd[i], 0.0)

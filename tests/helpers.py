@@ -71,3 +71,42 @@ def http_send(url: str, method: str, body: Any = None) -> Any:
     )
     with urllib.request.urlopen(req, timeout=10) as r:
         return json.loads(r.read())
+
+
+def drive_panda_policy(
+    sc: Any,
+    assist: Any,
+    force: Any,
+    steps: int,
+    frac: float = 0.0,
+    v0: Any = None,
+    jl: Any = None,
+) -> tuple[Any, Any]:
+    """Step the Panda's robust rest policy (``hri_core.rest_policy.rest_step``) from rest
+    for ``steps`` steps with the constant measured force ``force`` (3,) [N], the joints at
+    ``frac`` of their speed limits, the rest point's velocity reset to ``v0`` (3,) [m/s]
+    each step when given, and the joint-limit rows ``jl`` (none when not given); returns
+    its estimator and its state array."""
+    import numpy as np
+
+    from hri_core.rest_policy import N_STATE, REST_POLICIES, pack_rest_params, rest_step
+    from hri_core.run import build_lanes
+
+    lane = build_lanes(sc, 1, ["intent_robust"])["intent_robust"]
+    e = lane.estimator
+    e.reset(np.zeros(3))
+    rp = pack_rest_params(e.params, assist, sc.dt)
+    state = np.zeros((N_STATE, 3))
+    aw = np.array([1.0, 1.0, frac])
+    S, r = np.zeros(e.params.p), np.zeros(3)
+    rows = np.empty((0, 5)) if jl is None else jl
+    f0 = np.asarray(force, dtype=float)
+    for _ in range(steps):
+        if v0 is not None:
+            e.ref[1] = v0
+        rest_step(
+            REST_POLICIES["intent_robust"], rp, e.alpha_signed, np.empty((2, 0)), e.W,
+            e.centers, e.inv_width2, e.inv_scale, e.offset, e.ref, e.assist_mass, state,
+            aw, f0.copy(), np.zeros(3), np.zeros(3), S, r, lane.imp[3:5, :3], rows,
+        )  # fmt: skip
+    return e, state

@@ -16,15 +16,13 @@ from hri_core.rest_policy import (
     JL_SHARE,
     JL_STOP_SHARE,
     JL_VMAX,
-    N_STATE,
-    REST_POLICIES,
     AssistParams,
     joint_limit_rows,
-    pack_rest_params,
-    rest_step,
 )
 from hri_core.run import build_lanes, run_scenario
 from hri_core.scenario import load_scenario
+
+from .helpers import drive_panda_policy
 
 Q_MIN = np.array([-2.0, -2.0, -2.0])
 Q_MAX = np.array([2.0, 2.0, 2.0])
@@ -68,22 +66,8 @@ def _drive(jl: np.ndarray, f0: np.ndarray, v0: np.ndarray | None, steps: int) ->
     joint-limit rows ``jl`` (the rest point's velocity reset to ``v0`` each step when
     given); returns the rest point's velocity [m/s]."""
     sc = load_scenario("panda_reach", ["assist.tare_s=0.0", "assist.oscillation_threshold=0.0"])
-    lane = build_lanes(sc, 1, ["intent_robust"])["intent_robust"]
-    e = lane.estimator
-    e.reset(np.zeros(3))
     assist = sc.build_lane_configs()["intent_robust"].assist
-    rp = pack_rest_params(e.params, assist, sc.dt)
-    state = np.zeros((N_STATE, 3))
-    aw = np.array([1.0, 1.0, 0.0])
-    S, r = np.zeros(e.params.p), np.zeros(3)
-    for _ in range(steps):
-        if v0 is not None:
-            e.ref[1] = v0
-        rest_step(
-            REST_POLICIES["intent_robust"], rp, e.alpha_signed, np.empty((2, 0)), e.W,
-            e.centers, e.inv_width2, e.inv_scale, e.offset, e.ref, e.assist_mass, state,
-            aw, f0.copy(), np.zeros(3), np.zeros(3), S, r, lane.imp[3:5, :3], jl,
-        )  # fmt: skip
+    e, _ = drive_panda_policy(sc, assist, f0, steps, v0=v0, jl=jl)
     return e.ref[1].copy()
 
 

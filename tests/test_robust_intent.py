@@ -4,7 +4,6 @@ stays bounded when the target is out of reach, and its rendered admittance is pa
 from __future__ import annotations
 
 import inspect
-from typing import Any
 
 import numpy as np
 import pytest
@@ -19,6 +18,8 @@ from hri_core.rest_policy import (
 )
 from hri_core.run import build_lanes, run_scenario
 from hri_core.scenario import load_scenario
+
+from .helpers import drive_panda_policy
 
 HUMAN_WORDS = ("limb", "G_H", "C_H", "M_H", "x_Hd", "target", "human", "gains", "delay")
 
@@ -303,7 +304,7 @@ def test_rest_point_is_not_pushed_when_the_joints_near_their_speed_limit() -> No
     lo, hi = cfg.assist.joint_speed_fade
 
     def rest_speed(frac: float) -> float:
-        est, _ = _drive_panda_policy(sc, cfg.assist, 5.0, frac, None, 200)
+        est, _ = drive_panda_policy(sc, cfg.assist, [5.0, 0.0, 0.0], 200, frac)
         return float(est.ref[1, 0])
 
     assert rest_speed(hi) == 0.0
@@ -322,7 +323,7 @@ def test_brake_acts_only_against_the_motion() -> None:
     assert cfg.brake_rate > 0 and cfg.brake_gain > 0
 
     def brake_after(f0: float, v0: float, steps: int = 400) -> float:
-        _, state = _drive_panda_policy(sc, cfg, f0, 0.0, v0, steps)
+        _, state = drive_panda_policy(sc, cfg, [f0, 0.0, 0.0], steps, v0=[v0, 0.0, 0.0])
         return float(state[S_BRAKE_ON, 0])
 
     assert brake_after(+1.0, 0.1) == 0.0  # pushing along the motion
@@ -332,31 +333,6 @@ def test_brake_acts_only_against_the_motion() -> None:
     target = min(cfg.brake_gain * 1.0 / (0.1 + cfg.brake_speed), full)
     assert 0.7 * target < b <= target + 1e-9  # two lag times (and the force filter) in
     assert brake_after(-1.0, 0.1, steps=20) < 0.5 * b  # it follows with a lag
-
-
-def _drive_panda_policy(
-    sc: Any, assist: AssistParams, f0: float, frac: float, v0: float | None, steps: int
-) -> tuple[Any, np.ndarray]:
-    """Step the Panda's robust rest policy from rest with the force ``f0`` along x, the
-    joints at ``frac`` of their speed limits and (if given) the rest point held at speed
-    ``v0`` along x; returns its estimator and its state array."""
-    lane = build_lanes(sc, 1, ["intent_robust"])["intent_robust"]
-    e = lane.estimator
-    e.reset(np.zeros(3))
-    rp = pack_rest_params(e.params, assist, sc.dt)
-    state = np.zeros((N_STATE, 3))
-    aw = np.array([1.0, 1.0, frac])
-    S, r = np.zeros(e.params.p), np.zeros(3)
-    for _ in range(steps):
-        if v0 is not None:
-            e.ref[1, 0] = v0
-        rest_step(
-            REST_POLICIES["intent_robust"], rp, e.alpha_signed, np.empty((2, 0)), e.W,
-            e.centers, e.inv_width2, e.inv_scale, e.offset, e.ref, e.assist_mass, state,
-            aw, np.array([f0, 0.0, 0.0]), np.zeros(3), np.zeros(3), S, r, lane.imp[3:5, :3],
-            np.empty((0, 5)),
-        )  # fmt: skip
-    return e, state
 
 
 def test_hold_speed_counts_only_settled_holds_of_the_intention() -> None:

@@ -53,6 +53,7 @@ from ..population import (
     _list_field,
     dump_toml,
     format_validation_error,
+    read_population_file,
 )
 from ..resources import resolve_shipped
 from ..scenario import (
@@ -387,14 +388,7 @@ def _population(spec: StudyFile, base_dir: Path) -> tuple[Population | None, Pat
                 "give a population file or its keys inline, not both", key="population"
             )
         path = (base_dir / sec.file).resolve()
-        try:
-            data = tomllib.loads(path.read_text(encoding="utf-8"))
-        except OSError as exc:
-            raise ConfigError(
-                f"cannot read population file {sec.file}: {exc.strerror}", key="population.file"
-            ) from None
-        except tomllib.TOMLDecodeError as exc:
-            raise ConfigError(f"not valid TOML: {exc}", key="population.file") from None
+        data = read_population_file(path, key="population.file")
         pop_dir = path.parent
         where = f"population ({path.name})"
     else:
