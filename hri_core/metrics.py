@@ -368,8 +368,12 @@ def live_warnings(
             if tv[slot] > max(CHATTER_TV_RATIO * ref, 1.0):
                 times = tv[slot] / max(ref, 1e-9)
                 fixed = lanes[ref_slot].name
+                # a fixed lane at rest varies its torque by next to nothing: a ratio
+                # of 10^8 says no more than "over 1000x"
+                how = f"{times:.0f}x" if times < 1000.0 else "over 1000x"
                 out.append(
-                    f"{w.name} lane oscillates (torque varies {times:.0f}x the {fixed} lane's)"
+                    f"{w.name} lane oscillates (torque varies {tv[slot]:.3g} N·m/s, "
+                    f"{how} the {fixed} lane's)"
                 )
         if w.flags.shape[0] > 0:
             share = float(np.mean((w.flags.astype(np.int64) & FLAG_RATE_LIMITED) != 0))

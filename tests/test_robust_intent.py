@@ -244,6 +244,38 @@ def test_a_lane_held_at_its_torque_rate_limit_is_warned_of_even_the_fixed_one() 
     assert named(0.0, 0.0) == []
 
 
+def test_the_oscillation_warning_gives_the_torque_variation_and_a_readable_ratio() -> None:
+    """Against a fixed lane at rest (torque all but constant) the ratio of torque variation
+    is astronomic; the warning names the lane's own variation [N·m/s] and says "over
+    1000x" instead, and against a fixed lane that moves it gives the ratio."""
+    from hri_core.metrics import OSCILLATION_HOLD_S, LiveWindow, live_warnings
+
+    T, dt = 1000, 0.001
+    still = np.zeros((T, 1))
+    ring = np.zeros((T, 7))
+    ring[:, 3] = 0.05 * np.sin(2 * np.pi * 8.0 * np.arange(T) * dt)  # 8 Hz, 0.05 N·m
+
+    def lanes(fixed_tau: np.ndarray) -> dict[str, LiveWindow]:
+        def win(name: str, rest: str, tau: np.ndarray) -> LiveWindow:
+            return LiveWindow(name, rest, tau, still, still, still, np.zeros(T), 0.0)
+
+        return {
+            "fixed": win("fixed", "fixed", fixed_tau),
+            "intent": win("intent_robust", "intent_robust", ring),
+        }
+
+    tv = float(np.abs(np.diff(ring, axis=0)).sum() / ((T - 1) * dt))  # ≈ 4 × 8 × 0.05
+    quiet = np.full((T, 7), 0.3) + 1e-12 * np.arange(T)[:, None]
+    held = np.zeros((round(OSCILLATION_HOLD_S / dt), 1))  # the hand still long enough
+    (w,) = live_warnings(lanes(quiet), held, dt, 0.5)
+    head = f"intent_robust lane oscillates (torque varies {tv:.3g} N·m/s, "
+    assert w == head + "over 1000x the fixed lane's)"
+    moving = np.zeros((T, 7))
+    moving[:, 0] = np.linspace(0.0, tv / 4 * (T - 1) * dt, T)  # a quarter of the ring's
+    (w,) = live_warnings(lanes(moving), held, dt, 0.5)
+    assert w.endswith("N·m/s, 4x the fixed lane's)"), w
+
+
 def _passive_rest_point(brake: np.ndarray, f: np.ndarray, m_a: float = 0.5) -> np.ndarray:
     """Drive one passive rest point (estimator derivative "passive") with the force
     sequence ``f`` and the brake damping sequence ``brake``; returns its velocity."""
