@@ -11,7 +11,7 @@ from hri_core.run import build_lanes, run_scenario
 from hri_core.safety import FLAG_BAD_FORCE, FLAG_FORCE_CAP, FLAG_WORKSPACE
 from hri_core.scenario import load_scenario
 
-from .helpers import SCENARIOS
+from .helpers import REPO, SCENARIOS
 
 # humans near the nominal one, where the paper's lane works (issue #3)
 PANDA = [
@@ -38,6 +38,31 @@ def test_robust_lane_needs_less_force_and_limits_hold(path) -> None:  # type: ig
     assert rob["tau_step_fraction_of_rate_limit"] <= 1.0 + 1e-9
     assert not rob["flags"], rob["flags"]
     assert rob["stability"]["stable"], rob["stability"]  # issue #11's criterion
+
+
+@pytest.mark.parametrize("G_H", [160.0, 1500.0])
+def test_robust_lane_holds_at_the_populations_least_damping(G_H: float) -> None:
+    """At the populations' lowest C_H/G_H the robust lane still passes issue #11's
+    criterion on panda_reach (measured: torque variation 2.2 and 0.45 times the fixed
+    lane's); its margin ends a little below it (docs/robust_intent.md, 6), so a change
+    that erodes it shows here first."""
+    from hri_core.population import load_population
+
+    damping = load_population(REPO / "populations" / "panda.toml").spec.params["limb.C_H"]
+    assert damping.times == "limb.G_H" and damping.lo is not None
+    C_H = damping.lo * G_H
+    sc = load_scenario(
+        SCENARIOS / "panda_reach.toml",
+        [
+            f"limb.G_H=[{G_H}, {G_H}, {G_H}]",
+            f"limb.C_H=[{C_H}, {C_H}, {C_H}]",
+            "metrics.compare_model_based=false",
+        ],
+    )
+    s = run_scenario(sc, lanes=["fixed", "intent_robust"]).summary()
+    fixed, rob = s["lanes"]["fixed"], s["lanes"]["intent_robust"]
+    assert rob["stability"]["stable"], rob["stability"]
+    assert rob["peak_abs_force"] <= fixed["peak_abs_force"] * PEAK_RATIO
 
 
 def test_robust_lane_out_of_reach_stays_within_limits() -> None:
