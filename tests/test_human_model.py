@@ -111,7 +111,7 @@ def test_panda_hand_mass_must_be_one_value() -> None:
         sc.build_lane_configs()["fixed"].limb.hand_mass  # noqa: B018
 
 
-@pytest.mark.parametrize("name", ["wrist", "panda", "panda_motions"])
+@pytest.mark.parametrize("name", ["wrist", "panda", "panda_motions", "panda_drag", "wrist_motions"])
 def test_population_is_reproducible_and_in_range(name: str) -> None:
     pop = load_population(POPULATIONS / f"{name}.toml")
     a, b = pop.sample(60), load_population(POPULATIONS / f"{name}.toml").sample(60)
@@ -203,3 +203,15 @@ def test_sensor_noise_is_there_from_the_first_step_and_repeats_after_a_reset() -
         seen.append(np.array(rows))
     np.testing.assert_array_equal(seen[0], seen[1])
     assert seen[0].std() > 0.1
+
+
+@pytest.mark.parametrize("name", ["panda_motions", "panda_drag", "wrist_motions"])
+def test_every_subject_of_the_motion_populations_is_a_valid_scenario(name: str) -> None:
+    """Drawn starts, durations and targets make valid intentions for every subject (the
+    drag sessions' six reaches in order of their starts, each start inside its run)."""
+    pop = load_population(POPULATIONS / f"{name}.toml")
+    for s in pop.sample():
+        sc = s.scenario()
+        starts = [r.start for r in sc.spec.intention.reaches]
+        assert starts == sorted(starts), (s.id, starts)
+        assert all(t < sc.duration for t in starts), (s.id, starts)
