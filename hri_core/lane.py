@@ -156,6 +156,7 @@ LANE_FIELDS = (
     "osc",  # (rest_policy.N_STATE, nh) the robust rest policy's filters
     "S",  # scratch ...
     "r",
+    "jl",  # (nq, nh + 2) the joints near a limit (rest_policy.joint_limit_rows)
 )
 
 
@@ -397,7 +398,7 @@ def lane_kernel(
             f_seen[i] = f_sens[i]
     f_reported = f_seen[:nh].copy()  # telemetry: what the sensor reported
     # -- rest policy: x_d fixed, or from the estimator (12)-(18) (rest_policy.py) ---------
-    jl = np.empty((0, nh + 2))  # the joints near a limit (joint_limit_rows): none yet
+    jl = B.jl[:0]  # the joints near a limit (joint_limit_rows): none yet
     if rest != R_FIXED:
         # anti-windup: while the reference speed is bounded the robot cannot follow x̂_Hd
         # at the rate the force asks for, so Ŵ integrates only the share it can follow
@@ -412,10 +413,9 @@ def lane_kernel(
             # its joint-limit band reads the measured q against the robot's own limits
             band = cfg[C_RP0 + RP_JL_BAND]
             if band > 0.0 and saf[0] > 0.0:
-                rows_jl = np.empty((q.shape[0], nh + 2))
                 tau_jl = cfg[C_RP0 + RP_JL_TIME]
-                if joint_limit_rows(J, q, lims[1], lims[2], saf[0], band, tau_jl, rows_jl):
-                    jl = rows_jl
+                if joint_limit_rows(J, q, lims[1], lims[2], saf[0], band, tau_jl, B.jl):
+                    jl = B.jl[:]
         flags |= rest_step(
             rest,
             cfg[C_RP0 : C_RP0 + N_RP],
@@ -719,6 +719,7 @@ class Lane:
         self.f_true = np.zeros(nh)
         self._S = np.zeros(est_params.p)
         self._r = np.zeros(3)
+        self._jl = np.zeros((nq, nh + 2))
         self._dummy_M = np.eye(nq)
         self._dummy_nle = np.zeros(nq)
         self.istate[I_KPREV] = -1
@@ -773,6 +774,7 @@ class Lane:
             "osc": self.osc,
             "S": self._S,
             "r": self._r,
+            "jl": self._jl,
         }
         if set(arrays) != set(LANE_FIELDS):
             raise PlantError(
