@@ -5,7 +5,10 @@ Both take the same inputs — the task reference (z, ẋ_r, ẍ_r) from
 torques τ: (nq,).
 
 - :class:`AdaptiveParams` / :func:`adaptive_torque`: the paper's adaptive robust law
-  (28)-(29). It receives **no** M, C, G: only J, J̇, q̇ and the measured force.
+  (28)-(29). It receives **no** M, C, G: only J, J̇, q̇ and the measured force. A lane
+  may add the robot's own model's inertia for the reference acceleration
+  (``AdaptiveParams.feedforward_cutoff_hz``, :func:`task_inertia_torque`; the Panda's
+  robust lane does); the paper's lanes run (28) as printed.
 - :class:`ModelBasedParams` / :func:`model_based_torque`: operational-space inverse
   dynamics with pinocchio's M and C·q̇ + G. It *knows the dynamics*; it is a reference
   for comparison, not the paper's method.
@@ -82,6 +85,13 @@ class AdaptiveParams:
       (conditional integration is the usual anti-windup of an integrator), and a high
       gain through a clipped, rate-limited actuator can hold a limit cycle
       (docs/design.md, "The robust term's gain"). ``False`` is (28)-(29) as printed.
+    - ``feedforward_cutoff_hz``: ``None`` is (28) as printed, which knows no model of the
+      arm. A cutoff [Hz] adds the robot's own model's inertia and Coriolis torques for the
+      reference acceleration, τ += M J⁺(ẍ_f - J̇q̇) + C q̇ (:func:`task_inertia_torque`),
+      with ẍ_f the reference acceleration ẍ_r low-passed (one pole) at this cutoff. Without
+      it the velocity loop K accelerates the arm's apparent mass Λ only from a tracking
+      error, z ≈ -Λẍ/K: the handle lags its reference by Λ/K (docs/robust_intent.md, 4,
+      "The arm's inertia fed forward").
     """
 
     K: tuple[float, ...]
@@ -95,9 +105,12 @@ class AdaptiveParams:
     robust_gain_max: float | None = None
     anti_windup: bool = True
     clipped_gain_max: float | None = None
+    feedforward_cutoff_hz: float | None = None
 
     def __post_init__(self) -> None:
         _positive("controller.K", self.K)
+        if self.feedforward_cutoff_hz is not None:
+            _positive("controller.feedforward_cutoff_hz", (self.feedforward_cutoff_hz,))
         if self.robust_gain_max is not None:
             _positive("controller.robust_gain_max", (self.robust_gain_max,))
         if self.clipped_gain_max is not None:
@@ -291,6 +304,21 @@ def adaptive_torque(
 
 
 @kernel
+def task_inertia_torque(
+    M: np.ndarray,  # (nq, nq) joint inertia (model) [kg·m²]
+    J: np.ndarray,  # (n, nq)
+    Jp: np.ndarray,  # (nq, n) its (damped) pseudo-inverse J⁺
+    Jdot: np.ndarray,  # (n, nq)
+    qd: np.ndarray,  # (nq,) [rad/s]
+    a: np.ndarray,  # (n,) task acceleration asked for [m/s² or rad/s²]
+) -> np.ndarray:
+    """M J⁺ (a - J̇ q̇) [N·m]: the joint torque that gives the task the acceleration ``a``
+    through the minimum-norm joint acceleration, by the model's inertia (add C q̇ + g for
+    the whole inverse dynamics; J: (n, nq))."""
+    return matvec(M, matvec(Jp, a - matvec(Jdot, qd)))
+
+
+@kernel
 def model_based_torque(
     K_z: float,
     lam: float,
@@ -318,8 +346,7 @@ def model_based_torque(
         u[:] = np.nan
         return np.full(J.shape[1], np.nan)
     Jp = damped_pinv(J, lam)
-    a = xr_ddot - K_z * z - matvec(Jdot, qd)
-    tau_task = matvec(M, matvec(Jp, a)) - matTvec(J, f_task)
+    tau_task = task_inertia_torque(M, J, Jp, Jdot, qd, xr_ddot - K_z * z) - matTvec(J, f_task)
     u[:] = matTvec(Jp, tau_task)
     tau = tau_task + nle
     if J.shape[1] > J.shape[0]:

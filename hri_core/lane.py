@@ -27,8 +27,10 @@ from .controllers import (
     AdaptiveParams,
     ModelBasedParams,
     adaptive_torque,
+    damped_pinv,
     matvec,
     model_based_torque,
+    task_inertia_torque,
 )
 from .errors import ConfigError, PlantError
 from .impedance import ImpedanceParams, impedance_reference
@@ -99,8 +101,8 @@ from .telemetry_layout import (
 # Indices into the float64 configuration vector handed to the kernel.
 C_DT, C_CAP, C_KLP, C_REST, C_CTRL, C_ALPHA, C_DERIV, C_KZ, C_LAM, C_KQ = range(10)
 C_DQ, C_RATE, C_MAXF, C_HAS_WS, C_HOLD_L, C_VMAX, C_DELAY_N, C_RHO, C_KAPPA = range(10, 19)
-C_MH, C_DRIFT, C_VALARM = range(19, 22)
-C_RP0 = 22  # the rest policy's parameter block (rest_policy.RP_*), N_RP values
+C_MH, C_DRIFT, C_VALARM, C_FF = range(19, 23)  # C_FF: the feedforward's low-pass (0: off)
+C_RP0 = 23  # the rest policy's parameter block (rest_policy.RP_*), N_RP values
 N_CFG = C_RP0 + N_RP
 # Indices into the per-lane integer state.
 I_WARN = 0  # MuJoCo warnings counted so far
@@ -157,6 +159,7 @@ LANE_FIELDS = (
     "S",  # scratch ...
     "r",
     "jl",  # (nq, nh + 2) the joints near a limit (rest_policy.joint_limit_rows)
+    "xff",  # (nt,) the reference acceleration the model's inertia is fed forward for
 )
 
 
@@ -515,6 +518,13 @@ def lane_kernel(
         tau_cmd = adaptive_torque(
             P, K, t, dt, J, Jdot, q, qd, q_home, z, xr_dot, xr_ddot, f_ctrl, theta, u, phi, limited
         )
+        kff = cfg[C_FF]
+        if kff > 0.0:  # the robot's own model's inertia for ẍ_r (AdaptiveParams)
+            xff = B.xff
+            for i in range(nt):
+                xff[i] = xr_ddot[i] if i >= nh else xff[i] + kff * (xr_ddot[i] - xff[i])
+            tau_cmd += task_inertia_torque(M, J, damped_pinv(J, cfg[C_LAM]), Jdot, qd, xff)
+            tau_cmd += nle
     else:
         tau_cmd = model_based_torque(
             cfg[C_KZ],
@@ -624,6 +634,9 @@ class Lane:
             self.P = np.zeros(N_PACK)
             self.theta0 = np.zeros(4)
         self.model_based = isinstance(ctrl, ModelBasedParams)
+        ff = ctrl.feedforward_cutoff_hz if isinstance(ctrl, AdaptiveParams) else None
+        # whether the inner loop reads the robot's own model (M, C q̇) at every step
+        self.needs_model = self.model_based or ff is not None
         est_params = config.estimator
         if config.rest == "intent_robust":  # the passive rest point (AssistParams)
             est_params = replace(est_params, derivative="passive")
@@ -666,6 +679,9 @@ class Lane:
         cfg[C_KAPPA] = limb.effort_stiffness
         cfg[C_MH] = hand
         cfg[C_DRIFT] = config.sensor.drift_rate
+        if ff is not None:
+            cfg[C_FF] = SensorParams(cutoff_hz=ff).filter_coefficient(self.dt)
+            cfg[C_LAM] = ctrl.damping
         self.fbuf = np.zeros((n_delay + 1, nh))
         self.workspace = np.zeros((2, nh))
         if saf.workspace_min is not None and saf.workspace_max is not None:
@@ -720,12 +736,13 @@ class Lane:
         self._S = np.zeros(est_params.p)
         self._r = np.zeros(3)
         self._jl = np.zeros((nq, nh + 2))
+        self.xff = np.zeros(nt)
         self._dummy_M = np.eye(nq)
         self._dummy_nle = np.zeros(nq)
         self.istate[I_KPREV] = -1
         est = self.estimator
         x, e_hold, J, Jdot = plant.kinematics()
-        M, nle = plant.dynamics() if self.model_based else (self._dummy_M, self._dummy_nle)
+        M, nle = plant.dynamics() if self.needs_model else (self._dummy_M, self._dummy_nle)
         again = plant.kinematics()
         if any(a is not b for a, b in zip(again, (x, e_hold, J, Jdot), strict=True)):
             raise PlantError(
@@ -775,6 +792,7 @@ class Lane:
             "S": self._S,
             "r": self._r,
             "jl": self._jl,
+            "xff": self.xff,
         }
         if set(arrays) != set(LANE_FIELDS):
             raise PlantError(
@@ -812,6 +830,7 @@ class Lane:
         self.aw[2] = 0.0  # at rest
         self.aw[3] = 0.0  # no torque clipped yet
         self.osc[:] = 0.0
+        self.xff[:] = 0.0
         self._rng = np.random.default_rng(self._seed)  # the same noise after every reset
         self._noise_i = self._noise.shape[0]
         self.x0 = x0
@@ -875,7 +894,7 @@ class Lane:
         plant = self.plant
         plant.kinematics()  # fills the buffers the kernel reads
         plant.handle_acceleration()
-        if self.model_based:
+        if self.needs_model:
             plant.dynamics()
         if not self._limb_const or presence != 1.0:
             base = self._limb.gains_at(t) if self._limb_sched else self._gains0

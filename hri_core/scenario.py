@@ -240,6 +240,10 @@ class ControllerSection(_Strict):
     robust_gain_max: Positive | None = None  # [N·s/m] (AdaptiveParams)
     anti_windup: bool = True  # after a clipped torque: θ̂ does not grow, gain bound below
     clipped_gain_max: NonNeg | None = None  # [N·s/m] (AdaptiveParams)
+    # [Hz] the robot's own model's inertia fed forward for ẍ_r low-passed at this cutoff
+    # (AdaptiveParams; None: (28) as printed, no model). The model-based loop feeds the
+    # whole model forward by construction and does not read it.
+    feedforward_cutoff_hz: Positive | None = None
 
 
 class EstimatorSection(_Strict):
@@ -661,6 +665,7 @@ class Scenario:
                 robust_gain_max=c.robust_gain_max,
                 anti_windup=c.anti_windup,
                 clipped_gain_max=c.clipped_gain_max,
+                feedforward_cutoff_hz=c.feedforward_cutoff_hz,
             )
         else:
             ctrl = ModelBasedParams(K_z=c.K_z, damping=c.damping, posture=posture)

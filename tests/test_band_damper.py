@@ -131,9 +131,9 @@ def test_band_damper_calms_the_reflex_ring_and_off_it_is_the_plain_lane() -> Non
     path = resolve_scenario_path("panda_reflex_delay")
     data = load_scenario_data(path)
     data["metrics"] = {**data.get("metrics", {}), "compare_model_based": False}
-    data["lanes"]["band_off"] = {
+    data["lanes"]["band_off"] = {  # intent_robust's own settings, the damper at 0
         "rest": "intent_robust",
-        "set": {"assist.band_damping_ratio": 0.0},
+        "set": {**data["lanes"]["intent_robust"].get("set", {}), "assist.band_damping_ratio": 0.0},
     }
     sc = Scenario.from_dict(data, path.parent)
     lanes = run_scenario(sc, lanes=["fixed", "intent_robust", "intent_robust_band", "band_off"])

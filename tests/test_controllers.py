@@ -22,6 +22,7 @@ from hri_core.controllers import (
     matTvec,
     matvec,
     model_based_torque,
+    task_inertia_torque,
 )
 from hri_core.errors import ConfigError
 from hri_core.impedance import ImpedanceParams
@@ -373,6 +374,24 @@ def test_model_based_realises_task_acceleration(panda: PandaPlant, seed: int) ->
     dtau = results[10.0][0] - results[0.0][0]
     assert np.linalg.norm(dtau) > 1e-2
     np.testing.assert_allclose(J @ (results[10.0][1] - results[0.0][1]), 0.0, atol=1e-8)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_task_inertia_torque_agrees_with_pinocchio_rnea(panda: PandaPlant, seed: int) -> None:
+    """Two algorithms: M J⁺(a - J̇q̇) + C q̇ (the feedforward of AdaptiveParams) equals
+    pinocchio's recursive Newton-Euler inverse dynamics for q̈ = J⁺(a - J̇q̇) (the torque
+    interface's gravity-free model), and gives the task the acceleration a."""
+    import pinocchio as pin
+
+    q, qd, J, Jdot, M, nle, rng = _panda_state(panda, seed)
+    a = rng.normal(size=6)
+    Jp = damped_pinv(J, 1e-6)
+    tau = task_inertia_torque(M, J, Jp, Jdot, qd, a) + nle
+    qdd = Jp @ (a - Jdot @ qd)
+    rnea = pin.rnea(panda.pin_model, panda.pin_data, q, qd, qdd)
+    np.testing.assert_allclose(tau, rnea, rtol=1e-9, atol=1e-9)
+    xdd = J @ np.linalg.solve(M, tau - nle) + Jdot @ qd
+    np.testing.assert_allclose(xdd, a, atol=1e-6)
 
 
 def test_model_based_exact_rest_with_compensation(panda: PandaPlant) -> None:

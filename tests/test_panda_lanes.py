@@ -102,6 +102,39 @@ def test_adaptive_loop_realises_the_target_impedance_in_panda_reach() -> None:
     assert ref["fixed"]["impedance_error_rms"] < fixed["impedance_error_rms"]
 
 
+def test_the_arms_inertia_fed_forward_removes_the_inner_loops_lag() -> None:
+    """Without a model, (28) accelerates the arm's apparent mass only through a tracking
+    error (z ≈ -Λẍ/K): the fixed lane's impedance error on panda_reach. With the robot's
+    own model's inertia fed forward (AdaptiveParams.feedforward_cutoff_hz) the target
+    impedance is realised more closely (measured: 0.118 → 0.025 N), and the human needs
+    no more force (docs/robust_intent.md, 4)."""
+    out = {}
+    for ov in ([], ["controller.feedforward_cutoff_hz=2.0"]):
+        sc = load_scenario(
+            SCENARIOS / "panda_reach.toml", ["metrics.compare_model_based=false", *ov]
+        )
+        out[bool(ov)] = run_scenario(sc, lanes=["fixed"]).summary()["lanes"]["fixed"]
+    assert out[True]["impedance_error_rms"] < 0.5 * out[False]["impedance_error_rms"]
+    assert out[True]["peak_abs_force"] <= out[False]["peak_abs_force"]
+    assert out[True]["stability"]["stable"]
+
+
+def test_only_the_pandas_robust_lanes_read_the_arms_model() -> None:
+    """The paper's lanes (fixed, intent) run (28) as printed in every shipped scenario;
+    every Panda scenario's robust lanes feed the arm's inertia forward."""
+    seen = 0
+    for path in sorted(SCENARIOS.glob("*.toml")):
+        sc = load_scenario(path)
+        for name, cfg in sc.build_lane_configs().items():
+            ff = getattr(cfg.controller, "feedforward_cutoff_hz", None)
+            if name in ("fixed", "intent"):
+                assert ff is None, (path.stem, name)
+            elif cfg.rest == "intent_robust" and sc.spec.plant.kind == "panda":
+                assert ff is not None, (path.stem, name)
+                seen += 1
+    assert seen >= 9
+
+
 def test_nan_force_and_far_target_are_contained() -> None:
     sc = load_scenario(SCENARIOS / "panda_reach.toml")
     N = 1500
