@@ -521,8 +521,15 @@ def lane_kernel(
         kff = cfg[C_FF]
         if kff > 0.0:  # the robot's own model's inertia for ẍ_r (AdaptiveParams)
             xff = B.xff
+            if scale < 1.0:  # while the reference speed is bounded the robot holds it:
+                # no lagged acceleration pushes past the bound, and the filter restarts
+                # from rest when the bound releases
+                xff[:nh] = 0.0
             for i in range(nt):
-                xff[i] = xr_ddot[i] if i >= nh else xff[i] + kff * (xr_ddot[i] - xff[i])
+                if i >= nh:
+                    xff[i] = xr_ddot[i]
+                elif scale >= 1.0:
+                    xff[i] += kff * (xr_ddot[i] - xff[i])
             tau_cmd += task_inertia_torque(M, J, damped_pinv(J, cfg[C_LAM]), Jdot, qd, xff)
             tau_cmd += nle
     else:
