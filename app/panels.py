@@ -53,7 +53,8 @@ REST_TEXT: dict[str, tuple[str, str, str, str]] = {
         "rest = passive point moved by x̂_Hd",
         "The network's rate drives a passive rest point (a virtual mass on a damper, "
         "leashed to the handle; docs/robust_intent.md), tracked by the adaptive "
-        "controller (eq. 28-29).",
+        "controller (eq. 28-29); on the Panda the arm's own model feeds its inertia "
+        "forward.",
         "much less effort for any passive human; follows fast motions more slowly",
     ),
     "variable_admittance": (
