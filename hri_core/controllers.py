@@ -55,6 +55,7 @@ class PostureParams:
         _positive("controller.posture", (self.K_q, self.D_q), allow_zero=True)
 
 
+P_DAMPING = 11  # AdaptiveParams.pack(): λ of the damped pseudo-inverse J⁺
 P_ANTI_WINDUP = 15  # AdaptiveParams.pack(): the anti-windup flag,
 P_CLIPPED_GAIN = 16  # the robust term's gain bound after a clipped step (inf = none)
 N_PACK = 17  # the length of AdaptiveParams.pack()
@@ -88,7 +89,9 @@ class AdaptiveParams:
     - ``feedforward_cutoff_hz``: ``None`` is (28) as printed, which knows no model of the
       arm. A cutoff [Hz] adds the robot's own model's inertia and Coriolis torques for the
       reference acceleration, τ += M J⁺(ẍ_f - J̇q̇) + C q̇ (:func:`task_inertia_torque`),
-      with ẍ_f the reference acceleration ẍ_r low-passed (one pole) at this cutoff. Without
+      with ẍ_f the human axes' reference acceleration ẍ_r low-passed (one pole) at this
+      cutoff, zero while the safety layer bounds the reference speed, and the held axes'
+      ẍ_r as it is. Without
       it the velocity loop K accelerates the arm's apparent mass Λ only from a tracking
       error, z ≈ -Λẍ/K: the handle lags its reference by Λ/K (docs/robust_intent.md, 4,
       "The arm's inertia fed forward").
@@ -265,7 +268,7 @@ def adaptive_torque(
     With ``limited`` and the anti-windup flag set (AdaptiveParams.anti_windup) θ̂ keeps
     only the leak of (29) and the robust term's gain is bounded by the lower of the two
     bounds (P_CLIPPED_GAIN)."""
-    Jp = damped_pinv(J, P[11])
+    Jp = damped_pinv(J, P[P_DAMPING])
     nJi = _norm(Jp)  # ‖J⁻¹‖ ≈ ‖J⁺‖ (= ‖J⁻ᵀ‖ in the Frobenius norm)
     n_xr = _norm(xr_dot)
     n_xrr = _norm(xr_ddot)

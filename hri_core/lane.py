@@ -24,6 +24,7 @@ from numba.experimental import structref
 from ._jit import kernel
 from .controllers import (
     N_PACK,
+    P_DAMPING,
     AdaptiveParams,
     ModelBasedParams,
     adaptive_torque,
@@ -521,16 +522,17 @@ def lane_kernel(
         kff = cfg[C_FF]
         if kff > 0.0:  # the robot's own model's inertia for ẍ_r (AdaptiveParams)
             xff = B.xff
-            if scale < 1.0:  # while the reference speed is bounded the robot holds it:
-                # no lagged acceleration pushes past the bound, and the filter restarts
-                # from rest when the bound releases
-                xff[:nh] = 0.0
             for i in range(nt):
-                if i >= nh:
+                if i >= nh:  # the held axes: their ẍ_r carries no force
                     xff[i] = xr_ddot[i]
-                elif scale >= 1.0:
+                elif scale < 1.0:  # the reference speed is bounded and the robot holds
+                    # it: no lagged acceleration pushes past the bound, and the filter
+                    # restarts from rest when the bound releases
+                    xff[i] = 0.0
+                else:
                     xff[i] += kff * (xr_ddot[i] - xff[i])
-            tau_cmd += task_inertia_torque(M, J, damped_pinv(J, cfg[C_LAM]), Jdot, qd, xff)
+            Jp = damped_pinv(J, P[P_DAMPING])
+            tau_cmd += task_inertia_torque(M, J, Jp, Jdot, qd, xff)
             tau_cmd += nle
     else:
         tau_cmd = model_based_torque(
@@ -688,7 +690,6 @@ class Lane:
         cfg[C_DRIFT] = config.sensor.drift_rate
         if ff is not None:
             cfg[C_FF] = SensorParams(cutoff_hz=ff).filter_coefficient(self.dt)
-            cfg[C_LAM] = ctrl.damping
         self.fbuf = np.zeros((n_delay + 1, nh))
         self.workspace = np.zeros((2, nh))
         if saf.workspace_min is not None and saf.workspace_max is not None:
