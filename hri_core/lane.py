@@ -57,6 +57,7 @@ from .rest_policy import (
     RestPolicy,
     joint_limit_rows,
     pack_rest_params,
+    quiet_gain,
     rest_step,
 )
 from .safety import (
@@ -161,6 +162,7 @@ LANE_FIELDS = (
     "r",
     "jl",  # (nq, nh + 2) the joints near a limit (rest_policy.joint_limit_rows)
     "xff",  # (nt,) the reference acceleration the model's inertia is fed forward for
+    "K_on",  # (nt,) the K (28) applies this step (AssistParams.quiet_gain_ratio)
 )
 
 
@@ -516,8 +518,28 @@ def lane_kernel(
     phi = np.zeros(4)
     if cfg[C_CTRL] == 0.0:
         limited = aw[3] != 0.0  # the safety layer clipped the last step's torque
+        K_on = B.K_on
+        share = quiet_gain(cfg[C_RP0 : C_RP0 + N_RP], osc) if rest == R_ROBUST else 1.0
+        for i in range(nt):  # the robust policy's gain on the human axes from its tare
+            K_on[i] = K[i] * share if i < nh else K[i]
         tau_cmd = adaptive_torque(
-            P, K, t, dt, J, Jdot, q, qd, q_home, z, xr_dot, xr_ddot, f_ctrl, theta, u, phi, limited
+            P,
+            K_on,
+            t,
+            dt,
+            J,
+            Jdot,
+            q,
+            qd,
+            q_home,
+            z,
+            xr_dot,
+            xr_ddot,
+            f_ctrl,
+            theta,
+            u,
+            phi,
+            limited,
         )
         kff = cfg[C_FF]
         if kff > 0.0:  # the robot's own model's inertia for ẍ_r (AdaptiveParams)
@@ -745,6 +767,7 @@ class Lane:
         self._r = np.zeros(3)
         self._jl = np.zeros((nq, nh + 2))
         self.xff = np.zeros(nt)
+        self.K_on = np.zeros(nt)
         self._dummy_M = np.eye(nq)
         self._dummy_nle = np.zeros(nq)
         self.istate[I_KPREV] = -1
@@ -801,6 +824,7 @@ class Lane:
             "r": self._r,
             "jl": self._jl,
             "xff": self.xff,
+            "K_on": self.K_on,
         }
         if set(arrays) != set(LANE_FIELDS):
             raise PlantError(

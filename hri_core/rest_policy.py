@@ -64,7 +64,8 @@ RP_RING_V, RP_RING_TLO, RP_RING_THI, RP_RING_K, RP_RING_LP = range(30, 35)
 RP_BAND_C, RP_BAND_W, RP_BAND_ON, RP_BAND_OFF = range(35, 39)
 # the joint-limit band [rad] and its time constant [s] (AssistParams)
 RP_JL_BAND, RP_JL_TIME = 39, 40
-N_RP = 41
+RP_QUIET_K, RP_QUIET_LO, RP_QUIET_HI = 41, 42, 43  # AssistParams.quiet_gain_ratio, its band
+N_RP = 44
 # Columns of the joint-limit rows (joint_limit_rows: one row per joint, nh + 2 entries):
 # the first nh are the handle's unit direction that moves the joint toward its nearer
 # limit; column nh + JL_VMAX the bound on the rest point's speed along it [m/s or rad/s]
@@ -96,7 +97,10 @@ S_RING_S, S_RING_T, S_RING_K, S_RING_LP = 14, 15, 16, 17
 # S_BAND_U, S_BAND_E: the velocity of the band damper's floating mass and the damper's
 # engagement in [0, 1] (AssistParams)
 S_BAND_U, S_BAND_E = 18, 19
-N_STATE = 20
+# S_TARE_M2: the sum of squared deviations of the force over the tare (Welford), from
+# which the sensor's noise is estimated (AssistParams.quiet_gain_ratio)
+S_TARE_M2 = 20
+N_STATE = 21
 
 
 @dataclass(frozen=True)
@@ -173,6 +177,14 @@ class AssistParams:
       the assist stops speeding the arm up before the safety layer's joint-speed damping
       (90 % of the limit) acts, and the brake comes on in proportion, fully at the end;
       above it the human drives the target impedance alone.
+    - ``quiet_gain_ratio: [-]`` and ``quiet_noise_band: [N or N·m]`` (lo, hi): the
+      inner loop's velocity gain K of (28) on the human axes is multiplied by
+      quiet_gain_ratio when the force's standard deviation over the tare (the human at
+      rest: what remains is the sensor's noise), largest over the axes, is at most lo,
+      by 1 from hi up, and linearly between. A stiffer velocity loop renders the light
+      rest point with less lag at a stiff human's coupled resonance (5-10 Hz on the
+      Panda), and it multiplies the sensor's noise into the torque; the robot measures
+      which one it has (docs/robust_intent.md, 4). Ratio 1, or no tare: K as given.
     """
 
     mass_ratio: float = 1.0
@@ -204,6 +216,8 @@ class AssistParams:
     ring_highpass_hz: float = 0.7
     band_attack_time: float = 0.1
     band_release_time: float = 10.0
+    quiet_gain_ratio: float = 1.0
+    quiet_noise_band: tuple[float, float] = (0.25, 0.5)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.mass_ratio) and self.mass_ratio > 0):
@@ -248,6 +262,16 @@ class AssistParams:
             if not (math.isfinite(val) and (val > 0 if strict else val >= 0)):
                 bound = "> 0" if strict else ">= 0"
                 raise ConfigError(f"must be {bound}{unit}, got {val!r}", key=f"assist.{key}")
+        if not (math.isfinite(self.quiet_gain_ratio) and self.quiet_gain_ratio > 0):
+            raise ConfigError(
+                f"must be > 0, got {self.quiet_gain_ratio!r}", key="assist.quiet_gain_ratio"
+            )
+        qlo, qhi = self.quiet_noise_band
+        if not (math.isfinite(qlo) and math.isfinite(qhi) and 0 <= qlo < qhi):
+            raise ConfigError(
+                f"needs 0 <= lo < hi [N or N·m], got {self.quiet_noise_band!r}",
+                key="assist.quiet_noise_band",
+            )
         rlo, rhi = self.ring_band_hz
         if not (math.isfinite(rlo) and math.isfinite(rhi) and 0 < rlo < rhi):
             raise ConfigError(
@@ -393,6 +417,8 @@ def pack_rest_params(
     p[RP_EDGE_DECEL] = assist.edge_deceleration
     p[RP_GAIN] = assist.gain_ratio
     p[RP_TARE_N] = round(assist.tare_s / dt)
+    p[RP_QUIET_K] = assist.quiet_gain_ratio
+    p[RP_QUIET_LO], p[RP_QUIET_HI] = assist.quiet_noise_band
     p[RP_BRAKE_RATE] = assist.brake_rate
     p[RP_BRAKE_GAIN] = assist.brake_gain
     p[RP_FADE0], p[RP_FADE1] = assist.joint_speed_fade
@@ -500,6 +526,23 @@ def joint_limit_rows(
 
 
 @kernel
+def quiet_gain(rp: np.ndarray, state: np.ndarray) -> float:
+    """[-] the share of the inner loop's K on the human axes (AssistParams.quiet_gain_ratio):
+    from the force's standard deviation over the tare, once the tare is over; 1 before
+    it, without a tare or with ratio 1."""
+    ratio = rp[RP_QUIET_K]
+    n = state[S_TARE_N, 0]
+    if ratio == 1.0 or n < rp[RP_TARE_N] or n < 2.0:
+        return 1.0
+    sd = 0.0
+    for i in range(state.shape[1]):
+        sd = max(sd, math.sqrt(max(state[S_TARE_M2, i], 0.0) / (n - 1.0)))
+    lo, hi = rp[RP_QUIET_LO], rp[RP_QUIET_HI]
+    w = min(max((hi - sd) / (hi - lo), 0.0), 1.0)  # 1 at and below lo, 0 from hi
+    return 1.0 + (ratio - 1.0) * w
+
+
+@kernel
 def ring_detect(rp: np.ndarray, state: np.ndarray, i: int, xd: float, dt: float) -> bool:
     """The band damper's ring detector on axis ``i`` (AssistParams), fed the handle's
     velocity ``xd`` [m/s or rad/s]; updates its rows of ``state`` and returns whether
@@ -579,8 +622,10 @@ def rest_step(
         # at rest) and the rest point waits; afterwards it is subtracted
         if state[S_TARE_N, 0] < rp[RP_TARE_N]:
             taring = True
-            for i in range(nh):
-                state[S_TARE, i] += (f[i] - state[S_TARE, i]) / (state[S_TARE_N, i] + 1.0)
+            for i in range(nh):  # mean and squared deviations (Welford)
+                d = f[i] - state[S_TARE, i]
+                state[S_TARE, i] += d / (state[S_TARE_N, i] + 1.0)
+                state[S_TARE_M2, i] += d * (f[i] - state[S_TARE, i])
                 state[S_TARE_N, i] += 1.0
         for i in range(nh):
             f[i] -= state[S_TARE, i]

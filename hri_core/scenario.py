@@ -172,6 +172,8 @@ class AssistSection(_Strict):
     band_damping_hz: Positive = _ASSIST.band_damping_hz  # [Hz]
     band_attack_time: Positive = _ASSIST.band_attack_time  # [s]
     band_release_time: Positive = _ASSIST.band_release_time  # [s]
+    quiet_gain_ratio: Positive = _ASSIST.quiet_gain_ratio  # [-]
+    quiet_noise_band: tuple[float, float] = _ASSIST.quiet_noise_band  # [N or N·m]
     ring_speed: NonNeg = _ASSIST.ring_speed  # [m/s or rad/s]
     ring_band_hz: tuple[float, float] = _ASSIST.ring_band_hz  # [Hz]
     ring_reversals: Annotated[int, Field(ge=1)] = _ASSIST.ring_reversals  # [-]
