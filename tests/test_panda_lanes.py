@@ -43,9 +43,10 @@ def test_robust_lane_needs_less_force_and_limits_hold(path) -> None:  # type: ig
 @pytest.mark.parametrize("G_H", [160.0, 1500.0])
 def test_robust_lane_holds_at_the_populations_least_damping(G_H: float) -> None:
     """At the populations' lowest C_H/G_H the robust lane still passes issue #11's
-    criterion on panda_reach (measured: torque variation 2.2 and 0.45 times the fixed
-    lane's); its margin ends a little below it (docs/robust_intent.md, 6), so a change
-    that erodes it shows here first."""
+    criterion on panda_reach (measured: torque variation 0.65 and 0.42 times the fixed
+    lane's; 2.2 and 0.45 with the inner loop's K as given, without the quiet gain of
+    docs/robust_intent.md, 4); its margin ends a little below it (docs/robust_intent.md,
+    6), so a change that erodes it shows here first."""
     from hri_core.population import load_population
 
     damping = load_population(REPO / "populations" / "panda.toml").spec.params["limb.C_H"]
@@ -72,7 +73,8 @@ def test_robust_lane_out_of_reach_stays_within_limits() -> None:
     assert set(rob["flags"]) <= {"workspace_clamp"}, rob["flags"]
     # issue #11's criterion (torque variation <= 3x the fixed lane's): the oscillation
     # guard's velocity floor moves it here (2.25x at 0.01 m/s, 2.61x at 0.02, 3.18x at
-    # 0.03; docs/robust_intent.md, 3)
+    # 0.03, with the inner loop's K as given; docs/robust_intent.md, 3); 1.55x as shipped,
+    # with the quiet gain (docs/robust_intent.md, 4)
     assert rob["stability"]["stable"], rob["stability"]
 
 

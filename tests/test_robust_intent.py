@@ -142,6 +142,9 @@ def test_assist_params_are_validated() -> None:
         {"joint_speed_fade": (0.8, 0.6)},
         {"force_cutoff_hz": -1.0},
         {"admittance_cutoff_hz": float("nan")},
+        {"quiet_gain_ratio": 0.0},
+        {"quiet_noise_band": (0.5, 0.25)},
+        {"quiet_noise_band": (-0.1, 0.5)},
     ):
         with pytest.raises(Exception, match="assist"):
             AssistParams(**bad)  # type: ignore[arg-type]
@@ -423,3 +426,59 @@ def test_a_lag_in_the_admittance_path_is_what_destabilises_a_stiff_damped_human(
         verdict[name] = stability(lanes["intent_robust"], lanes["fixed"])["stable"]
     assert shipped.admittance_cutoff_hz > 10.0 and shipped.force_cutoff_hz < 20.0
     assert verdict == {"shipped": True, "lagged admittance": False, "one 20 Hz filter": False}
+
+
+STIFF_DELAYED = [  # inside the Panda population's box: C_H/G_H = 0.02 s, a short reflex
+    "limb.G_H=[1200.0, 1200.0, 1200.0]",
+    "limb.C_H=[24.0, 24.0, 24.0]",
+    "limb.delay=0.05",
+    "limb.delayed_fraction=0.2",
+    "metrics.compare_model_based=false",
+]
+
+
+def test_a_quiet_sensor_stiffens_the_velocity_loop_for_a_stiff_delayed_human() -> None:
+    """A stiff, lightly damped human with a short reflex delay and an ideal sensor: with
+    the inner loop's K as given the robust lane rings at the holds (measured: torque
+    variation 7.7 times the fixed lane's); with the Panda's quiet gain (K x 1.5 while the
+    tare measures a quiet sensor) it runs stably (2.0 times; docs/robust_intent.md, 4)."""
+    from hri_core.metrics import stability
+
+    shipped = load_scenario("panda_reach").build_lane_configs()["intent_robust"].assist
+    verdict = {}
+    for name, sets in (("shipped", []), ("K as given", ["assist.quiet_gain_ratio=1.0"])):
+        sc = load_scenario("panda_reach", [*STIFF_DELAYED, *sets])
+        lanes = run_scenario(sc, lanes=["fixed", "intent_robust"]).summary()["lanes"]
+        verdict[name] = stability(lanes["intent_robust"], lanes["fixed"])["stable"]
+    assert shipped.quiet_gain_ratio > 1.0
+    assert verdict == {"shipped": True, "K as given": False}
+
+
+@pytest.mark.parametrize("noise", [0.0, 0.35, 0.8])
+def test_the_quiet_gain_follows_the_noise_measured_at_the_tare(noise: float) -> None:
+    """The policy's running sums over the tare (Welford) agree with numpy's standard
+    deviation of the force it measured there, and the share of K is the band's linear
+    map of it, the largest over the axes: x ratio at or below lo, x 1 from hi."""
+    from hri_core.lane import C_RP0
+    from hri_core.rest_policy import N_RP, quiet_gain
+
+    sc = load_scenario("panda_reach", [f"sensor.noise_std={noise}", *STIFF_DELAYED[-1:]])
+    lane = build_lanes(sc, 300, ["intent_robust"])["intent_robust"]
+    x0 = np.array(lane.x0)
+    a = lane.config.assist
+    n_tare = round(a.tare_s / sc.dt)
+    share = []
+    for k in range(300):
+        lane.step(k * sc.dt, x0, k)
+        share.append(quiet_gain(lane.cfg[C_RP0 : C_RP0 + N_RP], lane.osc))
+    f = lane.rows[:n_tare, lane.layout.slices()["f_meas"]]
+    sd = float(np.max(np.std(f, axis=0, ddof=1)))
+    lo, hi = a.quiet_noise_band
+    expected = 1.0 + (a.quiet_gain_ratio - 1.0) * min(max((hi - sd) / (hi - lo), 0.0), 1.0)
+    assert share[: n_tare - 1] == [1.0] * (n_tare - 1)  # K as given during the tare
+    assert share[-1] == pytest.approx(expected, rel=1e-9)
+    assert all(s == share[-1] for s in share[n_tare:])  # measured once, then kept
+    if noise == 0.0:
+        assert share[-1] == a.quiet_gain_ratio
+    if noise == 0.8:
+        assert share[-1] == 1.0
