@@ -65,7 +65,10 @@ RP_BAND_C, RP_BAND_W, RP_BAND_ON, RP_BAND_OFF = range(35, 39)
 # the joint-limit band [rad] and its time constant [s] (AssistParams)
 RP_JL_BAND, RP_JL_TIME = 39, 40
 RP_QUIET_K, RP_QUIET_LO, RP_QUIET_HI = 41, 42, 43  # AssistParams.quiet_gain_ratio, its band
-N_RP = 44
+# the oscillation guard on the measured force (AssistParams.force_band_hz): its high-pass
+# corner [rad/s], the floor [N or N·m] and the factor on the sensor's noise at the tare [-]
+RP_FG_HP, RP_FG_F0, RP_FG_K = 44, 45, 46
+N_RP = 47
 # Columns of the joint-limit rows (joint_limit_rows: one row per joint, nh + 2 entries):
 # the first nh are the handle's unit direction that moves the joint toward its nearer
 # limit; column nh + JL_VMAX the bound on the rest point's speed along it [m/s or rad/s]
@@ -100,7 +103,10 @@ S_BAND_U, S_BAND_E = 18, 19
 # S_TARE_M2: the sum of squared deviations of the force over the tare (Welford), from
 # which the sensor's noise is estimated (AssistParams.quiet_gain_ratio)
 S_TARE_M2 = 20
-N_STATE = 21
+# the force guard (AssistParams.force_band_hz): the tared force's two high-pass stages, its
+# previous value, and the averaged powers of the high-passed and of the whole force
+S_FHP1, S_FHP2, S_FPREV, S_FPBAND, S_FPALL = 21, 22, 23, 24, 25
+N_STATE = 26
 
 
 @dataclass(frozen=True)
@@ -185,6 +191,15 @@ class AssistParams:
       rest point with less lag at a stiff human's coupled resonance (5-10 Hz on the
       Panda), and it multiplies the sensor's noise into the torque; the robot measures
       which one it has (docs/robust_intent.md, 4). Ratio 1, or no tare: K as given.
+    - force guard: the oscillation guard also reads the measured force, tared. Its power
+      above ``force_band_hz: [Hz]`` (the same 2nd-order high-pass and window as the
+      velocity's) over its whole power plus (``force_floor: [N or N·m]`` +
+      ``force_noise_factor: [-]`` × the sensor's noise measured at the tare)² is
+      compared with ``oscillation_threshold`` as the velocity's ratio is. It sees a
+      coupled mode above the voluntary and tremor bands that moves the handle too little
+      for the velocity's floor while its force grows (stiff, very damped humans with a
+      delayed reflex: docs/robust_intent.md, 3); the sensor's own noise stays below the
+      threshold by the noise term. A band of 0 switches it off.
     """
 
     mass_ratio: float = 1.0
@@ -218,6 +233,9 @@ class AssistParams:
     band_release_time: float = 10.0
     quiet_gain_ratio: float = 1.0
     quiet_noise_band: tuple[float, float] = (0.25, 0.5)
+    force_band_hz: float = 0.0
+    force_floor: float = 0.05
+    force_noise_factor: float = 3.0
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.mass_ratio) and self.mass_ratio > 0):
@@ -257,6 +275,9 @@ class AssistParams:
             ("band_release_time", True, " [s]"),
             ("ring_speed", False, " [m/s or rad/s]"),
             ("ring_highpass_hz", True, " [Hz]"),
+            ("force_band_hz", False, " [Hz]"),
+            ("force_floor", True, " [N or N·m]"),
+            ("force_noise_factor", False, ""),
         ):
             val = getattr(self, key)
             if not (math.isfinite(val) and (val > 0 if strict else val >= 0)):
@@ -419,6 +440,9 @@ def pack_rest_params(
     p[RP_TARE_N] = round(assist.tare_s / dt)
     p[RP_QUIET_K] = assist.quiet_gain_ratio
     p[RP_QUIET_LO], p[RP_QUIET_HI] = assist.quiet_noise_band
+    p[RP_FG_HP] = 2.0 * math.pi * assist.force_band_hz
+    p[RP_FG_F0] = assist.force_floor
+    p[RP_FG_K] = assist.force_noise_factor
     p[RP_BRAKE_RATE] = assist.brake_rate
     p[RP_BRAKE_GAIN] = assist.brake_gain
     p[RP_FADE0], p[RP_FADE1] = assist.joint_speed_fade
@@ -526,6 +550,19 @@ def joint_limit_rows(
 
 
 @kernel
+def tare_noise(state: np.ndarray) -> float:
+    """[N or N·m] the force's standard deviation over the tare so far, largest over the
+    axes (Welford's sums; 0 before two samples)."""
+    n = state[S_TARE_N, 0]
+    if n < 2.0:
+        return 0.0
+    sd = 0.0
+    for i in range(state.shape[1]):
+        sd = max(sd, math.sqrt(max(state[S_TARE_M2, i], 0.0) / (n - 1.0)))
+    return sd
+
+
+@kernel
 def quiet_gain(rp: np.ndarray, state: np.ndarray) -> float:
     """[-] the share of the inner loop's K on the human axes (AssistParams.quiet_gain_ratio):
     from the force's standard deviation over the tare, once the tare is over; 1 before
@@ -534,9 +571,7 @@ def quiet_gain(rp: np.ndarray, state: np.ndarray) -> float:
     n = state[S_TARE_N, 0]
     if ratio == 1.0 or n < rp[RP_TARE_N] or n < 2.0:
         return 1.0
-    sd = 0.0
-    for i in range(state.shape[1]):
-        sd = max(sd, math.sqrt(max(state[S_TARE_M2, i], 0.0) / (n - 1.0)))
+    sd = tare_noise(state)
     lo, hi = rp[RP_QUIET_LO], rp[RP_QUIET_HI]
     w = min(max((hi - sd) / (hi - lo), 0.0), 1.0)  # 1 at and below lo, 0 from hi
     return 1.0 + (ratio - 1.0) * w
@@ -629,6 +664,17 @@ def rest_step(
                 state[S_TARE_N, i] += 1.0
         for i in range(nh):
             f[i] -= state[S_TARE, i]
+        if rp[RP_OSC_ON] > 0.0 and rp[RP_FG_HP] > 0.0:  # the force guard's powers
+            kh = 1.0 / (1.0 + rp[RP_FG_HP] * dt)
+            kp = dt / rp[RP_OSC_T]
+            for i in range(nh):
+                h1 = kh * (state[S_FHP1, i] + f[i] - state[S_FPREV, i])
+                h2 = kh * (state[S_FHP2, i] + h1 - state[S_FHP1, i])
+                state[S_FHP1, i] = h1
+                state[S_FHP2, i] = h2
+                state[S_FPREV, i] = f[i]
+                state[S_FPBAND, i] += kp * (h2 * h2 - state[S_FPBAND, i])
+                state[S_FPALL, i] += kp * (f[i] * f[i] - state[S_FPALL, i])
         # two low-passes of the force (AssistParams): the inner loop's (S_FLP, read by the
         # lane kernel) and the admittance's, which replaces f in place
         for i in range(nh):
@@ -657,6 +703,10 @@ def rest_step(
                 state[S_PBAND, i] += kp * (h2 * h2 - state[S_PBAND, i])
                 state[S_PALL, i] += kp * (v * v - state[S_PALL, i])
                 ratio = max(ratio, state[S_PBAND, i] / (state[S_PALL, i] + rp[RP_OSC_VF] ** 2))
+            if rp[RP_FG_HP] > 0.0 and not taring:  # the force's ratio (AssistParams)
+                floor = rp[RP_FG_F0] + rp[RP_FG_K] * tare_noise(state)
+                for i in range(nh):
+                    ratio = max(ratio, state[S_FPBAND, i] / (state[S_FPALL, i] + floor * floor))
             if ratio > rp[RP_OSC_ON]:
                 aw[1] -= dt / rp[RP_OSC_DOWN] * aw[1]
             else:
