@@ -1,5 +1,5 @@
-"""Stiff, lightly damped humans with a delayed reflex, on the Panda (issue #11;
-docs/robust_intent.md, 4, "The velocity loop's gain", and 5, the corner): one run of a
+"""Stiff humans with a delayed reflex, on the Panda (issue #11; docs/robust_intent.md, 3,
+"The force guard", 4, "The velocity loop's gain", and 5, the corner): one run of a
 scenario per human, every other value as the scenario ships it (panda_reach: an ideal
 sensor), and whether each lane runs stably against the fixed lane
 (hri_core.metrics.stability: torque variation at most 3x the fixed lane's, no safety flag
@@ -7,6 +7,7 @@ but the workspace clamp).
 
     .venv/bin/python benchmarks/reflex_grid.py                     # 72 humans, ~1 min
     .venv/bin/python benchmarks/reflex_grid.py --corner            # the corner's 16 cells
+    .venv/bin/python benchmarks/reflex_grid.py --damped            # 360 very damped ones
     .venv/bin/python benchmarks/reflex_grid.py --set assist.quiet_gain_ratio=1.0
 """
 
@@ -36,16 +37,28 @@ CORNER = {
     "delay": (0.12,),
     "share": (0.2, 0.4),
 }
+# the very damped side of the box (docs/robust_intent.md, 3, "The force guard"): stiff
+# humans at and near the population's most damping, every hand mass, delay and share
+DAMPED = {
+    "G_H": (1000.0, 1500.0),
+    "ratio": (0.1, 0.14, 0.2),
+    "delay": (0.0, 0.02, 0.05, 0.09, 0.12),
+    "share": (0.1, 0.25, 0.4),
+    "M_H": (0.0, 0.1, 0.5, 1.5),  # [kg]
+}
 
 
 def human(
-    args: tuple[str, list[str], tuple[str, ...], float, float, float, float],
+    args: tuple[str, list[str], tuple[str, ...], float, float, float, float, float | None],
 ) -> dict[str, Any]:
-    """One human: the lanes' stability verdicts and peak-force ratios to the fixed lane."""
-    scenario, extra, lanes, G, ratio, delay, share = args
+    """One human: the lanes' stability verdicts and peak-force ratios to the fixed lane
+    (the hand mass M_H [kg]: the scenario's when None)."""
+    scenario, extra, lanes, G, ratio, delay, share, mass = args
     vec = "[" + ", ".join([repr(G)] * 3) + "]"
     cvec = "[" + ", ".join([repr(G * ratio)] * 3) + "]"
+    hand = [] if mass is None else ["limb.M_H=[" + ", ".join([repr(mass)] * 3) + "]"]
     sets = [
+        *hand,
         "metrics.compare_model_based=false",
         f"limb.G_H={vec}",
         f"limb.C_H={cvec}",
@@ -54,7 +67,7 @@ def human(
         *extra,
     ]
     out = run_scenario(load_scenario(scenario, sets), lanes=["fixed", *lanes]).summary()["lanes"]
-    row: dict[str, Any] = {"G_H": G, "ratio": ratio, "delay": delay, "share": share}
+    row: dict[str, Any] = {"G_H": G, "ratio": ratio, "delay": delay, "share": share, "M_H": mass}
     for lane in lanes:
         st = stability(out[lane], out["fixed"])
         row[lane] = {
@@ -70,23 +83,27 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--scenario", default="panda_reach")
     ap.add_argument("--lanes", default="intent_robust", help="comma-separated, beside fixed")
-    ap.add_argument("--corner", action="store_true", help="the corner's 16 cells instead")
+    grid = ap.add_mutually_exclusive_group()
+    grid.add_argument("--corner", action="store_true", help="the corner's 16 cells instead")
+    grid.add_argument("--damped", action="store_true", help="the 360 very damped humans")
     ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--workers", type=int, default=2)
     a = ap.parse_args()
     lanes = tuple(n for n in a.lanes.split(",") if n)
-    axes = CORNER if a.corner else GRID
-    jobs = [(a.scenario, a.set, lanes, *cell) for cell in itertools.product(*axes.values())]
+    axes = CORNER if a.corner else DAMPED if a.damped else GRID
+    humans = [(*c, None)[:5] for c in itertools.product(*axes.values())]
+    jobs = [(a.scenario, a.set, lanes, *cell) for cell in humans]
     with get_context("spawn").Pool(a.workers) as pool:
         rows = pool.map(human, jobs)
-    print(f"{'G_H':>7} {'C_H/G_H':>8} {'delay':>6} {'share':>6}  " + "  ".join(lanes))
+    print(f"{'G_H':>7} {'C_H/G_H':>8} {'delay':>6} {'share':>6} {'M_H':>5}  " + "  ".join(lanes))
     for r in rows:
         cells = [
             f"{'ok ' if r[n]['stable'] else 'NO '}{r[n]['tv_ratio']:6.2f} {r[n]['peak_ratio']:.3f}"
             for n in lanes
         ]
+        mass = "-" if r["M_H"] is None else f"{r['M_H']:.1f}"
         print(
-            f"{r['G_H']:7.0f} {r['ratio']:8.3f} {r['delay']:6.2f} {r['share']:6.2f}  "
+            f"{r['G_H']:7.0f} {r['ratio']:8.3f} {r['delay']:6.2f} {r['share']:6.2f} {mass:>5}  "
             + "  ".join(cells)
         )
     for n in lanes:

@@ -145,6 +145,9 @@ def test_assist_params_are_validated() -> None:
         {"quiet_gain_ratio": 0.0},
         {"quiet_noise_band": (0.5, 0.25)},
         {"quiet_noise_band": (-0.1, 0.5)},
+        {"force_band_hz": -1.0},
+        {"force_floor": 0.0},
+        {"force_noise_factor": float("nan")},
     ):
         with pytest.raises(Exception, match="assist"):
             AssistParams(**bad)  # type: ignore[arg-type]
@@ -482,3 +485,50 @@ def test_the_quiet_gain_follows_the_noise_measured_at_the_tare(noise: float) -> 
         assert share[-1] == a.quiet_gain_ratio
     if noise == 0.8:
         assert share[-1] == 1.0
+
+
+VERY_DAMPED_DELAYED = [  # the corner of the Panda population's box: the stiffest, most
+    # damped human (C_H/G_H = 0.2 s) with the largest reflex share, a light hand, an
+    # ideal sensor
+    "limb.G_H=[1500.0, 1500.0, 1500.0]",
+    "limb.C_H=[300.0, 300.0, 300.0]",
+    "limb.M_H=[0.0, 0.0, 0.0]",
+    "limb.delay=0.02",
+    "limb.delayed_fraction=0.4",
+    "duration=5.0",
+    "metrics.compare_model_based=false",
+]
+
+
+def test_the_force_guard_holds_a_very_damped_delayed_human() -> None:
+    """With the velocity guard alone the robust lane diverges against this human: a
+    20-25 Hz mode grows while the handle barely moves (below the velocity floor) until
+    the torque saturates (measured: torque variation 207 times the fixed lane's). The
+    Panda's guard also reads the force above 10 Hz, and the lane runs stably
+    (docs/robust_intent.md, 3)."""
+    from hri_core.metrics import stability
+
+    shipped = load_scenario("panda_reach").build_lane_configs()["intent_robust"].assist
+    verdict = {}
+    for name, sets in (("shipped", []), ("velocity guard only", ["assist.force_band_hz=0"])):
+        sc = load_scenario("panda_reach", [*VERY_DAMPED_DELAYED, *sets])
+        lanes = run_scenario(sc, lanes=["fixed", "intent_robust"]).summary()["lanes"]
+        verdict[name] = stability(lanes["intent_robust"], lanes["fixed"])
+    assert shipped.force_band_hz > 0.0
+    assert verdict["shipped"]["stable"], verdict["shipped"]
+    assert verdict["velocity guard only"]["diverged"]
+
+
+@pytest.mark.parametrize("noise", [0.0, 1.0])
+def test_the_force_guard_does_not_fire_on_the_sensors_noise_or_a_reach(noise: float) -> None:
+    """The nominal human reaching with up to 1 N of sensor noise (the populations'
+    most): the force guard never lowers the assist, so the rest point moves exactly as
+    with the force guard off."""
+    sets = [f"sensor.noise_std={noise}", "sensor.seed=3", "metrics.compare_model_based=false"]
+    x_d = {}
+    for name, extra in (("on", []), ("off", ["assist.force_band_hz=0"])):
+        sc = load_scenario("panda_reach", [*sets, "duration=4.0", *extra])
+        res = run_scenario(sc, lanes=["intent_robust"])
+        x_d[name] = res.lanes["intent_robust"]["x_d"]
+    assert np.ptp(x_d["on"][:, 1]) > 0.1  # the reach moved the rest point
+    np.testing.assert_array_equal(x_d["on"], x_d["off"])
