@@ -103,9 +103,9 @@ S_BAND_U, S_BAND_E = 18, 19
 # S_TARE_M2: the sum of squared deviations of the force over the tare (Welford), from
 # which the sensor's noise is estimated (AssistParams.quiet_gain_ratio)
 S_TARE_M2 = 20
-# the force guard (AssistParams.force_band_hz): the tared force's two high-pass stages, its
-# previous value, and the averaged powers of the high-passed and of the whole force
-S_FHP1, S_FHP2, S_FPREV, S_FPBAND, S_FPALL = 21, 22, 23, 24, 25
+# the force guard (AssistParams.force_band_hz): the tared force's rows for band_power, in
+# the order of the velocity's S_HP1 ... S_PALL
+S_FHP1 = 21
 N_STATE = 26
 
 
@@ -550,6 +550,24 @@ def joint_limit_rows(
 
 
 @kernel
+def band_power(
+    state: np.ndarray, row: int, i: int, u: float, kh: float, kp: float
+) -> tuple[float, float]:
+    """The oscillation guard's filter of a signal ``u`` on axis ``i`` (AssistParams): a
+    2nd-order high-pass (two backward-Euler stages of coefficient ``kh``, rows ``row`` and
+    ``row + 1``; u's previous value in ``row + 2``) and the powers of its output and of u,
+    averaged at rate ``kp`` (rows ``row + 3`` and ``row + 4``), which it returns."""
+    h1 = kh * (state[row, i] + u - state[row + 2, i])
+    h2 = kh * (state[row + 1, i] + h1 - state[row, i])
+    state[row, i] = h1
+    state[row + 1, i] = h2
+    state[row + 2, i] = u
+    state[row + 3, i] += kp * (h2 * h2 - state[row + 3, i])
+    state[row + 4, i] += kp * (u * u - state[row + 4, i])
+    return state[row + 3, i], state[row + 4, i]
+
+
+@kernel
 def tare_noise(state: np.ndarray) -> float:
     """[N or N·m] the force's standard deviation over the tare so far, largest over the
     axes (Welford's sums; 0 before two samples)."""
@@ -652,6 +670,7 @@ def rest_step(
     has_box = box.shape[1] == nh
     leash = rp[RP_LEASH]
     taring = False
+    fratio = 0.0  # the force guard's ratio (AssistParams), from the tared force before its filters
     if robust:
         # tare: the first tare_s of a run, the sensor's offset is averaged (the human
         # at rest) and the rest point waits; afterwards it is subtracted
@@ -664,17 +683,14 @@ def rest_step(
                 state[S_TARE_N, i] += 1.0
         for i in range(nh):
             f[i] -= state[S_TARE, i]
-        if rp[RP_OSC_ON] > 0.0 and rp[RP_FG_HP] > 0.0:  # the force guard's powers
+        if rp[RP_OSC_ON] > 0.0 and rp[RP_FG_HP] > 0.0:
             kh = 1.0 / (1.0 + rp[RP_FG_HP] * dt)
             kp = dt / rp[RP_OSC_T]
+            floor = rp[RP_FG_F0] + rp[RP_FG_K] * tare_noise(state)
             for i in range(nh):
-                h1 = kh * (state[S_FHP1, i] + f[i] - state[S_FPREV, i])
-                h2 = kh * (state[S_FHP2, i] + h1 - state[S_FHP1, i])
-                state[S_FHP1, i] = h1
-                state[S_FHP2, i] = h2
-                state[S_FPREV, i] = f[i]
-                state[S_FPBAND, i] += kp * (h2 * h2 - state[S_FPBAND, i])
-                state[S_FPALL, i] += kp * (f[i] * f[i] - state[S_FPALL, i])
+                pband, pall = band_power(state, S_FHP1, i, f[i], kh, kp)
+                if not taring:
+                    fratio = max(fratio, pband / (pall + floor * floor))
         # two low-passes of the force (AssistParams): the inner loop's (S_FLP, read by the
         # lane kernel) and the admittance's, which replaces f in place
         for i in range(nh):
@@ -692,21 +708,10 @@ def rest_step(
             # lane tends to the fixed-rest impedance.
             kh = 1.0 / (1.0 + rp[RP_OSC_HP] * dt)
             kp = dt / rp[RP_OSC_T]
-            ratio = 0.0
+            ratio = fratio
             for i in range(nh):
-                v = xd[i]
-                h1 = kh * (state[S_HP1, i] + v - state[S_VPREV, i])
-                h2 = kh * (state[S_HP2, i] + h1 - state[S_HP1, i])
-                state[S_HP1, i] = h1
-                state[S_HP2, i] = h2
-                state[S_VPREV, i] = v
-                state[S_PBAND, i] += kp * (h2 * h2 - state[S_PBAND, i])
-                state[S_PALL, i] += kp * (v * v - state[S_PALL, i])
-                ratio = max(ratio, state[S_PBAND, i] / (state[S_PALL, i] + rp[RP_OSC_VF] ** 2))
-            if rp[RP_FG_HP] > 0.0 and not taring:  # the force's ratio (AssistParams)
-                floor = rp[RP_FG_F0] + rp[RP_FG_K] * tare_noise(state)
-                for i in range(nh):
-                    ratio = max(ratio, state[S_FPBAND, i] / (state[S_FPALL, i] + floor * floor))
+                pband, pall = band_power(state, S_HP1, i, xd[i], kh, kp)
+                ratio = max(ratio, pband / (pall + rp[RP_OSC_VF] ** 2))
             if ratio > rp[RP_OSC_ON]:
                 aw[1] -= dt / rp[RP_OSC_DOWN] * aw[1]
             else:
