@@ -13,7 +13,7 @@ fi
 .venv/bin/ruff format --check .
 .venv/bin/mypy
 set +e
-.venv/bin/python -m pytest -q "$@"
+.venv/bin/python -m pytest -q -rs "$@"  # -rs: why any test was skipped
 rc=$?
 set -e
 if [ "$rc" -eq 5 ]; then

@@ -41,6 +41,9 @@ NOT_SOURCES = shutil.ignore_patterns(
     "*.egg-info", "MUJOCO_LOG.TXT",
 )  # fmt: skip
 STEP_TIMEOUT = 600.0  # [s] any one step; the whole test stays far below in practice
+# [B] what the test writes at its peak: the fresh venv (~1.6 GB), pip's downloads and
+# unpacked wheels, the copied sources and a cold numba cache, with a margin
+DISK_NEEDED = 3.0e9
 
 
 def _free_port() -> int:
@@ -95,6 +98,13 @@ def test_the_wheel_works_in_a_fresh_venv_outside_the_checkout() -> None:
     # removed at the end (the venv is ~1.6 GB; pytest's tmp_path would keep three)
     t_all = time.monotonic()
     times: dict[str, float] = {}
+    parent = tempfile.gettempdir()
+    free = shutil.disk_usage(parent).free
+    if free < DISK_NEEDED:  # a full disk is the machine's state, not the wheel's fault
+        pytest.skip(
+            f"only {free / 1e9:.2f} GB free in {parent}: a fresh venv with the wheel's "
+            f"dependencies needs about {DISK_NEEDED / 1e9:.1f} GB"
+        )
     with tempfile.TemporaryDirectory(prefix="hri_wheel_", ignore_cleanup_errors=True) as d:
         _build_install_and_run(Path(d).resolve(), times)
         t0 = time.monotonic()
