@@ -360,7 +360,9 @@ def test_brake_acts_only_against_the_motion() -> None:
     cfg = sc.build_lane_configs()["intent_robust"].assist
     assert cfg.brake_rate > 0 and cfg.brake_gain > 0
 
-    def brake_after(f0: float, v0: float, steps: int = 400) -> float:
+    lag = round(cfg.brake_time / sc.dt)  # [steps] the brake's lag
+
+    def brake_after(f0: float, v0: float, steps: int = 2 * lag) -> float:
         _, state = drive_panda_policy(sc, cfg, [f0, 0.0, 0.0], steps, v0=[v0, 0.0, 0.0])
         return float(state[S_BRAKE_ON, 0])
 
@@ -370,7 +372,7 @@ def test_brake_acts_only_against_the_motion() -> None:
     full = cfg.brake_rate * 2.0 * cfg.mass_ratio
     target = min(cfg.brake_gain * 1.0 / (0.1 + cfg.brake_speed), full)
     assert 0.7 * target < b <= target + 1e-9  # two lag times (and the force filter) in
-    assert brake_after(-1.0, 0.1, steps=20) < 0.5 * b  # it follows with a lag
+    assert brake_after(-1.0, 0.1, steps=max(lag // 10, 1)) < 0.5 * b  # it follows with a lag
 
 
 def test_hold_speed_counts_only_settled_holds_of_the_intention() -> None:
@@ -493,7 +495,7 @@ VERY_DAMPED_DELAYED = [  # the corner of the Panda population's box: the stiffes
     "limb.G_H=[1500.0, 1500.0, 1500.0]",
     "limb.C_H=[300.0, 300.0, 300.0]",
     "limb.M_H=[0.0, 0.0, 0.0]",
-    "limb.delay=0.02",
+    "limb.delay=0.05",
     "limb.delayed_fraction=0.4",
     "duration=5.0",
     "metrics.compare_model_based=false",
@@ -503,9 +505,10 @@ VERY_DAMPED_DELAYED = [  # the corner of the Panda population's box: the stiffes
 def test_the_force_guard_holds_a_very_damped_delayed_human() -> None:
     """With the velocity guard alone the robust lane diverges against this human: a
     20-25 Hz mode grows while the handle barely moves (below the velocity floor) until
-    the torque saturates (measured: torque variation 207 times the fixed lane's). The
-    Panda's guard also reads the force above 10 Hz, and the lane runs stably
-    (docs/robust_intent.md, 3)."""
+    the torque saturates (measured: torque variation 317 times the fixed lane's; with
+    the brake's lag and gains of before December 2026, 207 times at a 0.02 s delay,
+    which now rings without diverging). The Panda's guard also reads the force above
+    10 Hz, and the lane runs stably (2.0 times; docs/robust_intent.md, 3)."""
     from hri_core.metrics import stability
 
     shipped = load_scenario("panda_reach").build_lane_configs()["intent_robust"].assist
