@@ -36,6 +36,26 @@ def _open(new_page: Any, url: str, width: int, height: int) -> Any:
     return wait_for_view(page, "Robust intention estimation")  # and the first framing
 
 
+SETTLE_TIMEOUT_S = 60.0  # [s] how long a layout may take to settle on a loaded machine
+
+
+def _settled(page: Any, shot: Any, check: Any, timeout_s: float = SETTLE_TIMEOUT_S) -> Any:
+    """Screenshot to ``shot`` and run ``check(str(shot))`` until it passes, once a
+    second for up to ``timeout_s`` [s]; then the last failure is raised. The server
+    refits the framing and the labels when the browser reports its canvas, and a loaded
+    browser applies those messages late: a fixed wait was sometimes too short (the
+    labels were still at their previous place)."""
+    t0 = time.monotonic()
+    while True:
+        page.screenshot(path=str(shot), timeout=VIEW_TIMEOUT_MS)
+        try:
+            return check(str(shot))
+        except AssertionError:
+            if time.monotonic() - t0 > timeout_s:
+                raise
+        page.wait_for_timeout(1000)
+
+
 def _view_canvas(page: Any) -> dict[str, float]:
     """The 3D view's canvas: the largest one (the others are the charts)."""
     boxes = page.evaluate(
@@ -153,7 +173,8 @@ def test_1366x768_after_a_04_m_move(server, new_page, artifacts) -> None:  # typ
         time.sleep(0.05)
     page.wait_for_timeout(6000)  # the arms follow; a few frames render
     shot = artifacts / "first_view_1366_moved.png"
-    page.screenshot(path=str(shot), timeout=VIEW_TIMEOUT_MS)
+    found = _settled(page, shot, lambda png: _check_arms_on_screen(page, server, png))
+    print("arms found:", found)
     state = http_get(server.api + "/api/state")
     moved = {
         n: float(np.linalg.norm(np.asarray(state["lanes"][n]["x"]) - home))
@@ -161,7 +182,6 @@ def test_1366x768_after_a_04_m_move(server, new_page, artifacts) -> None:  # typ
     }
     print("arms moved by", moved)
     assert moved["intent"] > 0.2  # the handle really went somewhere far
-    print("arms found:", _check_arms_on_screen(page, server, str(shot)))
 
     # the parameter inputs, Apply included, are on screen without scrolling
     vh = 768
@@ -206,8 +226,8 @@ def test_1920x1080_frames_both_arms(server, new_page, artifacts) -> None:  # typ
     page = _open(new_page, server.view, 1920, 1080)
     _close_toast(page)
     shot = artifacts / "first_view_1920.png"
-    page.screenshot(path=str(shot), timeout=VIEW_TIMEOUT_MS)
-    print("arms found:", _check_arms_on_screen(page, server, str(shot)))
+    found = _settled(page, shot, lambda png: _check_arms_on_screen(page, server, png))
+    print("arms found:", found)
     page.close()
 
 
@@ -229,8 +249,8 @@ def test_1024x768_minimizes_the_lane_column_until_the_user_expands_it(  # type: 
     print("canvas with the column minimized:", canvas)
     assert canvas["width"] >= 1024 - 390 - 60, canvas  # the controls and the rail only
     shot = artifacts / "first_view_1024_minimized.png"
-    page.screenshot(path=str(shot), timeout=VIEW_TIMEOUT_MS)
-    print("arms found:", _check_arms_on_screen(page, server, str(shot)))
+    found = _settled(page, shot, lambda png: _check_arms_on_screen(page, server, png))
+    print("arms found:", found)
     expand.click()
     page.get_by_text("Human force f [N]", exact=True).filter(visible=True).first.wait_for(
         timeout=30_000
@@ -238,14 +258,17 @@ def test_1024x768_minimizes_the_lane_column_until_the_user_expands_it(  # type: 
     page.get_by_role("button", name="Reset view").click()  # new camera reports
     page.wait_for_timeout(4000)
     shot = artifacts / "first_view_1024_expanded.png"
-    page.screenshot(path=str(shot), timeout=VIEW_TIMEOUT_MS)
     canvas = _view_canvas(page)
     assert canvas["width"] < 400  # still the user's layout: both columns open
     assert page.get_by_role("button", name="Expand column").count() == 0
+
     # ~240 px: the labels are stacked and moved inward (app.scene.CENTER_WIDTH), so no
     # title runs off the canvas: no text pixel in its outermost columns at their rows
-    found = _check_arms_on_screen(page, server, str(shot), stacked=True, centered=True)
-    _assert_labels_inside(str(shot), canvas, found)
+    def inside(png: str) -> None:
+        found = _check_arms_on_screen(page, server, png, stacked=True, centered=True)
+        _assert_labels_inside(png, canvas, found)
+
+    _settled(page, shot, inside)
     page.close()
 
 
@@ -281,10 +304,13 @@ def test_600x720_shrinks_the_lane_labels_to_the_thin_view(  # type: ignore[no-un
     print("canvas:", canvas)
     assert canvas["width"] < min(CENTER_WIDTH, 220), canvas  # the case this test is about
     shot = artifacts / "first_view_600_shrunk.png"
-    page.screenshot(path=str(shot), timeout=VIEW_TIMEOUT_MS)
-    # (the shrunk labels' thinner strokes leave fewer pixels dark enough to count)
-    found = _check_arms_on_screen(page, server, str(shot), stacked=True, centered=True, min_text=15)
-    _assert_labels_inside(str(shot), canvas, found)
+
+    def inside(png: str) -> None:
+        # (the shrunk labels' thinner strokes leave fewer pixels dark enough to count)
+        found = _check_arms_on_screen(page, server, png, stacked=True, centered=True, min_text=15)
+        _assert_labels_inside(png, canvas, found)
+
+    _settled(page, shot, inside)
     page.close()
 
 
@@ -301,8 +327,7 @@ def test_800x600_stacks_the_lane_labels(server, new_page, artifacts) -> None:  #
     page.get_by_role("button", name="Expand column").wait_for(timeout=60_000)
     page.wait_for_timeout(3000)  # framed again for the canvas beside the rail
     shot = artifacts / "first_view_800_stacked.png"
-    page.screenshot(path=str(shot), timeout=VIEW_TIMEOUT_MS)
-    found = _check_arms_on_screen(page, server, str(shot), stacked=True)
+    found = _settled(page, shot, lambda png: _check_arms_on_screen(page, server, png, stacked=True))
     fixed, intent = (np.asarray(found[lane]["label_px"]) for lane in ("fixed", "intent"))
     img = np.asarray(Image.open(shot).convert("RGB")).astype(int)
     x0 = int(min(fixed[0], intent[0])) - 60
@@ -342,8 +367,7 @@ def test_a_phone_upright_shows_both_arms_above_vipers_panel(  # type: ignore[no-
     print("viser's panel:", panel)
     assert panel is not None and panel[1] > 0.3 * canvas["height"], panel
     shot = artifacts / "first_view_390_phone.png"
-    page.screenshot(path=str(shot), timeout=VIEW_TIMEOUT_MS)
-    found = _check_arms_on_screen(page, server, str(shot), stacked=True)
+    found = _settled(page, shot, lambda png: _check_arms_on_screen(page, server, png, stacked=True))
     x, y, w, h = panel
     for lane, at in found.items():
         for name in ("plinth_px", "tcp_px", "label_px"):
