@@ -68,7 +68,10 @@ RP_QUIET_K, RP_QUIET_LO, RP_QUIET_HI = 41, 42, 43  # AssistParams.quiet_gain_rat
 # the oscillation guard on the measured force (AssistParams.force_band_hz): its high-pass
 # corner [rad/s], the floor [N or N·m] and the factor on the sensor's noise at the tare [-]
 RP_FG_HP, RP_FG_F0, RP_FG_K = 44, 45, 46
-N_RP = 47
+# the admittance's force filter coefficient with a noisy sensor (AssistParams.
+# noisy_admittance_cutoff_hz; RP_ALP with a quiet one, scheduled over the quiet band)
+RP_ALP_N = 47
+N_RP = 48
 # Columns of the joint-limit rows (joint_limit_rows: one row per joint, nh + 2 entries):
 # the first nh are the handle's unit direction that moves the joint toward its nearer
 # limit; column nh + JL_VMAX the bound on the rest point's speed along it [m/s or rad/s]
@@ -141,6 +144,13 @@ class AssistParams:
       ``force_cutoff_hz``: a lag in this path delays the rendered admittance's answer
       to the human's force, which made a light rest point diverge with stiff, very
       damped humans (docs/robust_intent.md, 4); in the feed-forward paths it does not.
+    - ``noisy_admittance_cutoff_hz: [Hz] | None`` the admittance filter's corner with a
+      noisy sensor: from admittance_cutoff_hz where the force's standard deviation over
+      the tare is at most quiet_noise_band's lo to this one from its hi, the filter's
+      coefficient linear between (0: none; None: admittance_cutoff_hz throughout, and
+      before the tare is over). A noisy sensor moves the light rest point, and the hand's
+      inertia turns that motion into force; a quiet one leaves the stiff, very damped
+      humans the admittance's fast answer (docs/robust_intent.md, 5).
     - brake: while the measured force opposes the rest point's motion (the human slows
       it down), the rest point gets a second damper whose force is ``brake_gain: [-]`` ×
       the opposing force (the human's braking is amplified by 1 + brake_gain), at most
@@ -215,6 +225,7 @@ class AssistParams:
     edge_deceleration: float = 2.0
     force_cutoff_hz: float = 20.0
     admittance_cutoff_hz: float = 100.0
+    noisy_admittance_cutoff_hz: float | None = None
     tare_s: float = 0.1
     brake_rate: float = 0.0
     brake_gain: float = 1.0
@@ -248,6 +259,12 @@ class AssistParams:
             fc = getattr(self, name)
             if not (math.isfinite(fc) and fc >= 0):
                 raise ConfigError(f"must be finite and >= 0 [Hz], got {fc!r}", key="assist." + name)
+        fn = self.noisy_admittance_cutoff_hz
+        if fn is not None and not (math.isfinite(fn) and fn >= 0):
+            raise ConfigError(
+                f"must be finite and >= 0 [Hz] or None, got {fn!r}",
+                key="assist.noisy_admittance_cutoff_hz",
+            )
         if not (math.isfinite(self.tare_s) and 0 <= self.tare_s <= 5.0):
             raise ConfigError(f"must be in [0, 5] s, got {self.tare_s!r}", key="assist.tare_s")
         lo, hi = self.joint_speed_fade
@@ -420,6 +437,8 @@ def pack_rest_params(
     p[RP_WSM] = assist.workspace_margin
     p[RP_FLP] = SensorParams(cutoff_hz=assist.force_cutoff_hz).filter_coefficient(dt)
     p[RP_ALP] = SensorParams(cutoff_hz=assist.admittance_cutoff_hz).filter_coefficient(dt)
+    fn = assist.noisy_admittance_cutoff_hz
+    p[RP_ALP_N] = p[RP_ALP] if fn is None else SensorParams(cutoff_hz=fn).filter_coefficient(dt)
     p[RP_OSC_ON] = assist.oscillation_threshold
     p[RP_OSC_HP] = 2.0 * math.pi * assist.oscillation_band_hz
     p[RP_OSC_T] = assist.oscillation_window
@@ -581,18 +600,38 @@ def tare_noise(state: np.ndarray) -> float:
 
 
 @kernel
+def quiet_share(rp: np.ndarray, state: np.ndarray) -> float:
+    """[-] how quiet the sensor is, from the force's standard deviation over the tare
+    (AssistParams.quiet_noise_band): 1 at and below lo, 0 from hi, linear between; -1
+    before the tare is over or without a tare."""
+    n = state[S_TARE_N, 0]
+    if n < rp[RP_TARE_N] or n < 2.0:
+        return -1.0
+    lo, hi = rp[RP_QUIET_LO], rp[RP_QUIET_HI]
+    return min(max((hi - tare_noise(state)) / (hi - lo), 0.0), 1.0)
+
+
+@kernel
 def quiet_gain(rp: np.ndarray, state: np.ndarray) -> float:
     """[-] the share of the inner loop's K on the human axes (AssistParams.quiet_gain_ratio):
     from the force's standard deviation over the tare, once the tare is over; 1 before
     it, without a tare or with ratio 1."""
     ratio = rp[RP_QUIET_K]
-    n = state[S_TARE_N, 0]
-    if ratio == 1.0 or n < rp[RP_TARE_N] or n < 2.0:
+    if ratio == 1.0:
         return 1.0
-    sd = tare_noise(state)
-    lo, hi = rp[RP_QUIET_LO], rp[RP_QUIET_HI]
-    w = min(max((hi - sd) / (hi - lo), 0.0), 1.0)  # 1 at and below lo, 0 from hi
-    return 1.0 + (ratio - 1.0) * w
+    w = quiet_share(rp, state)
+    return 1.0 if w < 0.0 else 1.0 + (ratio - 1.0) * w
+
+
+@kernel
+def admittance_coefficient(rp: np.ndarray, state: np.ndarray) -> float:
+    """[-] this step's coefficient of the admittance's force filter (AssistParams.
+    noisy_admittance_cutoff_hz): RP_ALP with a quiet sensor, before the tare is over and
+    without a noisy corner; RP_ALP_N with a noisy one."""
+    if rp[RP_ALP_N] == rp[RP_ALP]:
+        return rp[RP_ALP]
+    w = quiet_share(rp, state)
+    return rp[RP_ALP] if w < 0.0 else rp[RP_ALP_N] + (rp[RP_ALP] - rp[RP_ALP_N]) * w
 
 
 @kernel
@@ -693,9 +732,10 @@ def rest_step(
                     fratio = max(fratio, pband / (pall + floor * floor))
         # two low-passes of the force (AssistParams): the inner loop's (S_FLP, read by the
         # lane kernel) and the admittance's, which replaces f in place
+        alp = admittance_coefficient(rp, state)
         for i in range(nh):
             state[S_FLP, i] += rp[RP_FLP] * (f[i] - state[S_FLP, i])
-            state[S_FADM, i] += rp[RP_ALP] * (f[i] - state[S_FADM, i])
+            state[S_FADM, i] += alp * (f[i] - state[S_FADM, i])
             f[i] = state[S_FADM, i]
         # conditional integration (below): no push and no adaptation on an axis whose
         # rest point sits on its leash or on the workspace margin while the force pushes

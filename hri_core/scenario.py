@@ -160,6 +160,7 @@ class AssistSection(_Strict):
     edge_deceleration: Positive = _ASSIST.edge_deceleration  # [m/s² or rad/s²]
     force_cutoff_hz: NonNeg = _ASSIST.force_cutoff_hz  # [Hz]
     admittance_cutoff_hz: NonNeg = _ASSIST.admittance_cutoff_hz  # [Hz]
+    noisy_admittance_cutoff_hz: NonNeg | None = _ASSIST.noisy_admittance_cutoff_hz  # [Hz]
     tare_s: Annotated[float, Field(ge=0, le=5, allow_inf_nan=False)] = _ASSIST.tare_s  # [s]
     brake_rate: NonNeg = _ASSIST.brake_rate  # [1/s]
     brake_gain: NonNeg = _ASSIST.brake_gain  # [-]

@@ -4,6 +4,7 @@ stays bounded when the target is out of reach, and its rendered admittance is pa
 from __future__ import annotations
 
 import inspect
+import math
 
 import numpy as np
 import pytest
@@ -142,6 +143,8 @@ def test_assist_params_are_validated() -> None:
         {"joint_speed_fade": (0.8, 0.6)},
         {"force_cutoff_hz": -1.0},
         {"admittance_cutoff_hz": float("nan")},
+        {"noisy_admittance_cutoff_hz": -1.0},
+        {"noisy_admittance_cutoff_hz": float("inf")},
         {"quiet_gain_ratio": 0.0},
         {"quiet_noise_band": (0.5, 0.25)},
         {"quiet_noise_band": (-0.1, 0.5)},
@@ -465,17 +468,18 @@ def test_the_quiet_gain_follows_the_noise_measured_at_the_tare(noise: float) -> 
     deviation of the force it measured there, and the share of K is the band's linear
     map of it, the largest over the axes: x ratio at or below lo, x 1 from hi."""
     from hri_core.lane import C_RP0
-    from hri_core.rest_policy import N_RP, quiet_gain
+    from hri_core.rest_policy import N_RP, admittance_coefficient, quiet_gain
 
     sc = load_scenario("panda_reach", [f"sensor.noise_std={noise}", *STIFF_DELAYED[-1:]])
     lane = build_lanes(sc, 300, ["intent_robust"])["intent_robust"]
     x0 = np.array(lane.x0)
     a = lane.config.assist
     n_tare = round(a.tare_s / sc.dt)
-    share = []
+    share, alp = [], []
     for k in range(300):
         lane.step(k * sc.dt, x0, k)
         share.append(quiet_gain(lane.cfg[C_RP0 : C_RP0 + N_RP], lane.osc))
+        alp.append(admittance_coefficient(lane.cfg[C_RP0 : C_RP0 + N_RP], lane.osc))
     f = lane.rows[:n_tare, lane.layout.slices()["f_meas"]]
     sd = float(np.max(np.std(f, axis=0, ddof=1)))
     lo, hi = a.quiet_noise_band
@@ -487,6 +491,21 @@ def test_the_quiet_gain_follows_the_noise_measured_at_the_tare(noise: float) -> 
         assert share[-1] == a.quiet_gain_ratio
     if noise == 0.8:
         assert share[-1] == 1.0
+    # the admittance's filter (AssistParams.noisy_admittance_cutoff_hz) on the same map:
+    # its quiet corner before the tare is over, k = 1 - exp(-2π f dt) at either end
+    assert a.noisy_admittance_cutoff_hz is not None
+    k_quiet, k_noisy = (
+        1.0 - math.exp(-2.0 * math.pi * fc * sc.dt)
+        for fc in (a.admittance_cutoff_hz, a.noisy_admittance_cutoff_hz)
+    )
+    w = min(max((hi - sd) / (hi - lo), 0.0), 1.0)
+    assert alp[: n_tare - 1] == [pytest.approx(k_quiet, rel=1e-12)] * (n_tare - 1)
+    assert alp[-1] == pytest.approx(k_noisy + (k_quiet - k_noisy) * w, rel=1e-9)
+    ends = {0.0: k_quiet, 0.8: k_noisy}
+    if noise in ends:
+        assert alp[-1] == pytest.approx(ends[noise], rel=1e-12)
+    else:
+        assert k_noisy < alp[-1] < k_quiet
 
 
 VERY_DAMPED_DELAYED = [  # the corner of the Panda population's box: the stiffest, most
@@ -500,6 +519,25 @@ VERY_DAMPED_DELAYED = [  # the corner of the Panda population's box: the stiffes
     "duration=5.0",
     "metrics.compare_model_based=false",
 ]
+
+
+def test_the_noisy_admittance_filter_spares_a_quiet_sensor() -> None:
+    """The Panda's admittance filter falls to 50 Hz only with a noisy sensor. Applied
+    with this human's ideal sensor too (the corner of the population's box), the slower
+    filter makes the robust lane chatter (measured: torque variation 3.18 times the fixed
+    lane's, against 2.0 as shipped; docs/robust_intent.md, 5)."""
+    from hri_core.metrics import stability
+
+    shipped = load_scenario("panda_reach").build_lane_configs()["intent_robust"].assist
+    assert shipped.noisy_admittance_cutoff_hz is not None
+    everywhere = f"assist.admittance_cutoff_hz={shipped.noisy_admittance_cutoff_hz}"
+    verdict = {}
+    for name, sets in (("shipped", []), ("slow filter always", [everywhere])):
+        sc = load_scenario("panda_reach", [*VERY_DAMPED_DELAYED, *sets])
+        lanes = run_scenario(sc, lanes=["fixed", "intent_robust"]).summary()["lanes"]
+        verdict[name] = stability(lanes["intent_robust"], lanes["fixed"])["stable"]
+    assert shipped.noisy_admittance_cutoff_hz < shipped.admittance_cutoff_hz
+    assert verdict == {"shipped": True, "slow filter always": False}
 
 
 def test_the_force_guard_holds_a_very_damped_delayed_human() -> None:
