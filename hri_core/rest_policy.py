@@ -109,7 +109,10 @@ S_TARE_M2 = 20
 # the force guard (AssistParams.force_band_hz): the tared force's rows for band_power, in
 # the order of the velocity's S_HP1 ... S_PALL
 S_FHP1 = 21
-N_STATE = 26
+# S_TARE_SD (column 0): the sensor's noise [N or N·m] measured over the tare (tare_noise),
+# stored the step the tare ends; 0 before (it no longer changes after)
+S_TARE_SD = 26
+N_STATE = 27
 
 
 @dataclass(frozen=True)
@@ -255,16 +258,10 @@ class AssistParams:
             raise ConfigError(f"must be >= 0, got {self.gain_ratio!r}", key="assist.gain_ratio")
         if self.leash is not None and not (math.isfinite(self.leash) and self.leash > 0):
             raise ConfigError(f"must be > 0, got {self.leash!r}", key="assist.leash")
-        for name in ("force_cutoff_hz", "admittance_cutoff_hz"):
+        for name in ("force_cutoff_hz", "admittance_cutoff_hz", "noisy_admittance_cutoff_hz"):
             fc = getattr(self, name)
-            if not (math.isfinite(fc) and fc >= 0):
+            if fc is not None and not (math.isfinite(fc) and fc >= 0):
                 raise ConfigError(f"must be finite and >= 0 [Hz], got {fc!r}", key="assist." + name)
-        fn = self.noisy_admittance_cutoff_hz
-        if fn is not None and not (math.isfinite(fn) and fn >= 0):
-            raise ConfigError(
-                f"must be finite and >= 0 [Hz] or None, got {fn!r}",
-                key="assist.noisy_admittance_cutoff_hz",
-            )
         if not (math.isfinite(self.tare_s) and 0 <= self.tare_s <= 5.0):
             raise ConfigError(f"must be in [0, 5] s, got {self.tare_s!r}", key="assist.tare_s")
         lo, hi = self.joint_speed_fade
@@ -608,7 +605,7 @@ def quiet_share(rp: np.ndarray, state: np.ndarray) -> float:
     if n < rp[RP_TARE_N] or n < 2.0:
         return -1.0
     lo, hi = rp[RP_QUIET_LO], rp[RP_QUIET_HI]
-    return min(max((hi - tare_noise(state)) / (hi - lo), 0.0), 1.0)
+    return min(max((hi - state[S_TARE_SD, 0]) / (hi - lo), 0.0), 1.0)
 
 
 @kernel
@@ -720,12 +717,14 @@ def rest_step(
                 state[S_TARE, i] += d / (state[S_TARE_N, i] + 1.0)
                 state[S_TARE_M2, i] += d * (f[i] - state[S_TARE, i])
                 state[S_TARE_N, i] += 1.0
+            if state[S_TARE_N, 0] >= rp[RP_TARE_N]:  # the tare's last step
+                state[S_TARE_SD, 0] = tare_noise(state)
         for i in range(nh):
             f[i] -= state[S_TARE, i]
         if rp[RP_OSC_ON] > 0.0 and rp[RP_FG_HP] > 0.0:
             kh = 1.0 / (1.0 + rp[RP_FG_HP] * dt)
             kp = dt / rp[RP_OSC_T]
-            floor = rp[RP_FG_F0] + rp[RP_FG_K] * tare_noise(state)
+            floor = rp[RP_FG_F0] + rp[RP_FG_K] * state[S_TARE_SD, 0]  # read after the tare
             for i in range(nh):
                 pband, pall = band_power(state, S_FHP1, i, f[i], kh, kp)
                 if not taring:

@@ -21,13 +21,14 @@ from .helpers import REPO
 N_SUBJECTS = {"wrist": 20, "panda": 20, "panda_motions": 12, "wrist_motions": 12, "panda_drag": 8}
 # median peak-force and work ratios the robust lane must keep: issue #11's targets (0.15)
 # on the wrist, where the full population meets both (0.091 and 0.054 over 300 subjects,
-# 0.062 and 0.048 over these 20), and for the Panda's work (0.073 over 300, 0.082 over
-# these 20); the Panda's peak ratio misses the target (0.153 over 300, 0.162 over these
-# 20, docs/robust_intent.md, 5), so a regression guard above the measured level; so
-# for the other motions (0.189 and 0.089 over 200 subjects, 0.179 and 0.090 over these 12)
-# and the Panda's drag sessions (0.222 and 0.129 over 200, 0.197 and 0.132 over these 8:
-# short moves cost the fixed lane little, docs/robust_intent.md, 5); the wrist's other
-# motions meet the targets (0.056 and 0.035 over 200, 0.089 and 0.060 over these 12)
+# 0.062 and 0.048 over these 20), and for the Panda's work (0.070 over 300, 0.079 over
+# these 20); the Panda's peak ratio meets the target over 300 subjects (0.147) but not
+# over these 20 (0.152, docs/robust_intent.md, 5), so a regression guard above the
+# measured level; so for the other motions (0.180 and 0.080 over 200 subjects, 0.176 and
+# 0.084 over these 12) and the Panda's drag sessions (0.215 and 0.120 over 200, 0.198 and
+# 0.114 over these 8: short moves cost the fixed lane little, docs/robust_intent.md, 5);
+# the wrist's other motions meet the targets (0.056 and 0.035 over 200, 0.089 and 0.060
+# over these 12)
 LIMITS = {
     "wrist": (0.15, 0.15),
     "panda": (0.20, 0.15),
